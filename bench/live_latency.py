@@ -49,8 +49,11 @@ def _qos_reliable():
 
 
 # ---------------------------------------------------------------------------------------------- roles
-def role_relay(which: str) -> None:
-    """relay1: MarkerSet -> ComState (header copied); relay2: ComState -> BalanceState."""
+def role_relay(which: str, executor: str = "single") -> None:
+    """relay1: MarkerSet -> ComState (header copied); relay2: ComState -> BalanceState.
+
+    ``executor``: ``single`` (rclpy's SingleThreadedExecutor: the "bare rclpy relay" of the goal) or
+    ``events`` (rclpy's C++ EventsExecutor, which our nodes use: the floor of the same topology)."""
     import rclpy
     from rclpy.serialization import deserialize_message
 
@@ -81,7 +84,9 @@ def role_relay(which: str) -> None:
             pub.publish(out)
 
         node.create_subscription(ComState, "/sts/com", cb, _qos_sensor(), raw=True)
-    ex = rclpy.executors.SingleThreadedExecutor()
+    from sts_monitor.ros.node_common import make_executor
+
+    ex = make_executor(executor)
     ex.add_node(node)
     while not stop["flag"]:
         ex.spin_once(timeout_sec=0.1)
@@ -204,8 +209,9 @@ def cpu_seconds(pid: int) -> float:
 
 def run_mode(mode: str, n: int, env: dict[str, str], profile: Path, work: Path, toe: bool = True) -> dict:
     me = [sys.executable, str(Path(__file__).resolve())]
-    if mode == "relay":
-        mids = [subprocess.Popen(me + ["relay1"], env=env), subprocess.Popen(me + ["relay2"], env=env)]
+    if mode.startswith("relay"):
+        ex = "events" if mode == "relay_events" else "single"
+        mids = [subprocess.Popen(me + ["relay1", ex], env=env), subprocess.Popen(me + ["relay2", ex], env=env)]
         n_subs = 1
     else:
         cfg = REPO / "config"
@@ -297,7 +303,7 @@ def in_process(profile: Path, n: int) -> dict:
 
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] in ("relay1", "relay2"):
-        return role_relay(sys.argv[1])
+        return role_relay(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "single")
     if len(sys.argv) > 1 and sys.argv[1] == "publisher":
         return role_publisher(int(sys.argv[2]), int(sys.argv[3]))
     if len(sys.argv) > 1 and sys.argv[1] == "subscriber":
@@ -306,6 +312,8 @@ def main() -> None:
     ap.add_argument("--messages", type=int, default=4800, help="MarkerSets per run (480 Hz)")
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--domain", type=int, default=None)
+    ap.add_argument("--events-relay", action="store_true",
+                    help="also run the relay chain on rclpy's EventsExecutor (the executor our nodes use): the floor")
     ap.add_argument("--no-toe", action="store_true",
                     help="balance_monitor without its /sts/markers subscription (toe marker for step detection)")
     args = ap.parse_args()
@@ -324,10 +332,10 @@ def main() -> None:
     load0 = os.getloadavg()[0]
     runs = []
     for r in range(args.repeats):
-        for mode in ("relay", "ours"):
+        for mode in ("relay", "ours") + (("relay_events",) if args.events_relay else ()):
             res = run_mode(mode, args.messages, env, profile, work, toe=not args.no_toe)
             runs.append(res)
-            print(f"run {r + 1} {mode:5}: recv {res['received']}/{res['published']} at {res['publish_rate_hz']:.1f} Hz, "
+            print(f"run {r + 1} {mode:12}: recv {res['received']}/{res['published']} at {res['publish_rate_hz']:.1f} Hz, "
                   f"e2e p50 {res['e2e_p50_ms']:.3f} ms p99 {res['e2e_p99_ms']:.3f} ms, "
                   f"CPU {1e6 * res['cpu_s_per_msg']:.0f} us/msg"
                   + (f", inside monitor p50 {res['internal_p50_ms']:.3f} ms p99 {res['internal_p99_ms']:.3f} ms"
@@ -343,6 +351,11 @@ def main() -> None:
            "cpu_us_per_msg": 1e6 * med("ours", "cpu_s_per_msg"), "relay_cpu_us_per_msg": 1e6 * med("relay", "cpu_s_per_msg"),
            "received_fraction": med("ours", "received") / args.messages,
            "relay_received_fraction": med("relay", "received") / args.messages}
+    if args.events_relay:
+        out.update({"relay_events_e2e_p50_ms": med("relay_events", "e2e_p50_ms"),
+                    "relay_events_e2e_p99_ms": med("relay_events", "e2e_p99_ms"),
+                    "relay_events_cpu_us_per_msg": 1e6 * med("relay_events", "cpu_s_per_msg")})
+    out["node_executor"] = os.environ.get("STS_MONITOR_EXECUTOR", "events")
     out.update(ip)
     out["load_average_1min"] = [round(load0, 2), round(os.getloadavg()[0], 2)]
     out["e2e_p50_ratio"] = out["e2e_p50_ms"] / out["relay_e2e_p50_ms"]

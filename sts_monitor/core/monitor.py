@@ -29,7 +29,7 @@ import bisect
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,9 +64,9 @@ class MonitorConfig:
     risk: RiskParams = field(default_factory=RiskParams)
 
 
-@dataclass(frozen=True)
-class BalanceSample:
-    """Everything of one ``BalanceState`` except the header frame and the processing latency."""
+class BalanceSample(NamedTuple):
+    """Everything of one ``BalanceState`` except the header frame and the processing latency
+    (a NamedTuple: built once per sample, and a frozen dataclass's ``__init__`` cost several µs)."""
 
     stamp_ns: int
     subject: str

@@ -20,7 +20,14 @@ Run: ``python -m sts_monitor.ros.balance_monitor_node --ros-args --params-file c
 
 from __future__ import annotations
 
+import os
 import sys
+
+# One BLAS/OpenMP thread, set before numpy is first imported: the per-sample maths is a few tiny
+# matrix-vector products, and BLAS worker threads spin-waiting beside the DDS threads on a small
+# machine cost more than they give (issue 3 note). An explicit setting in the environment wins.
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -29,9 +36,10 @@ from rclpy.serialization import deserialize_message
 
 from sts_monitor.core.monitor import BalanceMonitor
 from sts_monitor.errors import StsMonitorError
-from sts_monitor.ros.conversions import alert_fields, balance_fields, event_fields, fill_rclpy
+from sts_monitor.ros.cdr import CdrError, ComFields, decode_com_state, decode_marker_set, encode_balance_state, set_latency
+from sts_monitor.ros.conversions import alert_fields, event_fields, fill_rclpy, split_ns, stamp_ns
 from sts_monitor.ros.params import BALANCE_PARAMS, monitor_config
-from sts_monitor.ros.pipeline import feed_cable, feed_seat, feed_toe, judge_com
+from sts_monitor.ros.pipeline import feed_cable, feed_seat, feed_toe, judge_com_fields
 from sts_monitor.ros.node_common import (ALERT_QOS, lost_callbacks, DIAG_QOS, EVENT_QOS, LatencyStats, declare, diag_status, now_ns,
                                          publish_diagnostics, qos, run_node)
 from sts_monitor_msgs.msg import BalanceState, ComState, MarkerSet, RiskAlert, TrialEvent
@@ -61,7 +69,6 @@ class BalanceMonitorNode(Node):
             if not ok:
                 self.get_logger().error(self.load_message)
         self.latency = LatencyStats()
-        self._state_msg = BalanceState()
         self._period = {"com": 0}
         self._last_diag_ns = now_ns()
         self.pub_state = self.create_publisher(BalanceState, "/sts/balance_state", qos(st_rel, st_depth))
@@ -74,7 +81,7 @@ class BalanceMonitorNode(Node):
         self.create_subscription(WrenchStamped, "/sts/cable_force", self.on_cable, q)
         self.create_subscription(WrenchStamped, "/sts/seat_force", self.on_seat, q)
         if self.use_markers:
-            self.create_subscription(MarkerSet, "/sts/markers", self.on_markers, q)
+            self.create_subscription(MarkerSet, "/sts/markers", self.on_markers, q, raw=True)
         self.create_service(LoadProfile, "~/load_profile", self.srv_load_profile)
         self.create_service(SetStrategy, "~/set_strategy", self.srv_set_strategy)
         self.create_timer(period, self.on_diagnostics)
@@ -120,24 +127,43 @@ class BalanceMonitorNode(Node):
     def on_seat(self, msg: WrenchStamped) -> None:
         feed_seat(self.monitor, msg)
 
-    def on_markers(self, msg: MarkerSet) -> None:
+    def on_markers(self, data: bytes) -> None:
+        try:
+            msg = decode_marker_set(data)
+        except CdrError:
+            try:
+                msg = deserialize_message(data, MarkerSet)
+            except Exception:
+                self.monitor.counters["undecodable_markers"] += 1
+                return
         feed_toe(self.monitor, msg)
 
     def on_com(self, data: bytes) -> None:
+        """Raw ComState bytes -> monitor -> raw BalanceState bytes (:mod:`sts_monitor.ros.cdr`; rclpy's
+        deserialisation only for a buffer the fast codec does not accept)."""
         t_in = now_ns()
         self._period["com"] += 1
         try:
-            msg = deserialize_message(data, ComState)
-        except Exception:
-            self.monitor.counters["undecodable"] += 1
-            return
-        out = judge_com(self.monitor, msg)
-        frame_out = self.monitor.config.frame_id or msg.header.frame_id
+            f = decode_com_state(data)
+        except CdrError:
+            try:
+                msg = deserialize_message(data, ComState)
+            except Exception:
+                self.monitor.counters["undecodable"] += 1
+                return
+            ns = stamp_ns(msg.header)
+            p, v, a = msg.position, msg.velocity, msg.acceleration
+            f = ComFields(ns // 1_000_000_000, ns % 1_000_000_000, str(msg.header.frame_id), (p.x, p.y, p.z),
+                          (v.x, v.y, v.z), (a.x, a.y, a.z), bool(msg.valid), int(msg.source), float(msg.filter_lag),
+                          str(msg.subject))
+        out = judge_com_fields(self.monitor, f)
+        frame_out = self.monitor.config.frame_id or f.frame_id
         if out.state is not None:
-            st = self._state_msg  # reused: every field is overwritten, publish() serialises at once
-            fill_rclpy(st, balance_fields(out.state, 0.0), out.state.stamp_ns, frame_out)
-            st.processing_latency = (now_ns() - t_in) * 1e-9
-            self.pub_state.publish(st)
+            sec, nsec = split_ns(out.state.stamp_ns)
+            buf = encode_balance_state(out.state, sec, nsec, frame_out, 0.0)
+            lat = (now_ns() - t_in) * 1e-9
+            set_latency(buf, lat)
+            self.pub_state.publish(bytes(buf))
             self.latency.add((now_ns() - t_in) * 1e-9)
         if out.alert is not None:
             self.pub_alert.publish(fill_rclpy(RiskAlert(), alert_fields(out.alert), out.alert.stamp_ns, frame_out))
@@ -171,7 +197,7 @@ class BalanceMonitorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Console entry point ``balance_monitor``."""
-    return run_node(BalanceMonitorNode, args)
+    return run_node(BalanceMonitorNode, args, executor="events")
 
 
 if __name__ == "__main__":

@@ -12,12 +12,21 @@ Run: ``python -m sts_monitor.ros.com_estimator_node --ros-args --params-file con
 
 from __future__ import annotations
 
+import os
 import sys
+
+# One BLAS/OpenMP thread, set before numpy is first imported: the per-sample maths is a few tiny
+# matrix-vector products, and BLAS worker threads spin-waiting beside the DDS threads on a small
+# machine cost more than they give (issue 3 note). An explicit setting in the environment wins.
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
 from collections import Counter
 
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
+from sts_monitor.ros.cdr import CdrError, decode_marker_set, encode_com_state
+from sts_monitor.ros.conversions import split_ns
 from sts_monitor.ros.params import COM_PARAMS, com_estimator
 from sts_monitor.ros.pipeline import estimate_com
 from sts_monitor.ros.node_common import (DIAG_QOS, lost_callbacks, LatencyStats, declare, diag_status, now_ns, publish_diagnostics,
@@ -47,7 +56,6 @@ class ComEstimatorNode(Node):
         period = p["diagnostics_period"]
         self.counters: Counter[str] = Counter()
         self.latency = LatencyStats()
-        self._out = ComState()
         self._period_count = 0
         self._last_diag_ns = now_ns()
         self.pub = self.create_publisher(ComState, "/sts/com", qos(out_rel, out_depth))
@@ -62,23 +70,19 @@ class ComEstimatorNode(Node):
         self.counters["received"] += 1
         self._period_count += 1
         try:
-            msg = deserialize_message(data, MarkerSet)
-        except Exception:  # malformed bytes: drop and count
-            self.counters["undecodable"] += 1
-            return
+            msg = decode_marker_set(data)  # raw CDR, no rclpy message objects (sts_monitor.ros.cdr)
+        except CdrError:
+            try:
+                msg = deserialize_message(data, MarkerSet)
+            except Exception:  # malformed bytes: drop and count
+                self.counters["undecodable"] += 1
+                return
         c = estimate_com(self.est, msg, self.frame_id, self.counters)
         if c is None:
             return
-        out = self._out  # reused: every field is overwritten, publish() serialises at once
-        out.header = msg.header
-        out.subject = c.subject
-        out.source = ComState.SOURCE_MARKERS
-        out.filter_lag = c.filter_lag
-        out.position.x, out.position.y, out.position.z = c.position
-        out.velocity.x, out.velocity.y, out.velocity.z = c.velocity
-        out.acceleration.x, out.acceleration.y, out.acceleration.z = c.acceleration
-        out.valid = c.valid
-        self.pub.publish(out)
+        sec, nsec = split_ns(c.stamp_ns)
+        self.pub.publish(encode_com_state(sec, nsec, c.frame_id, c.position, c.velocity, c.acceleration, c.valid,
+                                          ComState.SOURCE_MARKERS, c.filter_lag, c.subject))
         self.counters["published"] += 1
         self.latency.add((now_ns() - t_in) * 1e-9)
 
@@ -101,7 +105,7 @@ class ComEstimatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Console entry point ``com_estimator``."""
-    return run_node(ComEstimatorNode, args)
+    return run_node(ComEstimatorNode, args, executor="events")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,8 @@ diagnostics and a clean run loop (SIGINT/SIGTERM → destroy the node, shut down
 
 from __future__ import annotations
 
+import gc
+import os
 import signal
 import sys
 import time
@@ -74,8 +76,30 @@ def publish_diagnostics(node: Node, pub: Any, statuses: list[DiagnosticStatus]) 
     pub.publish(arr)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Init rclpy with ``args``, build the node, spin until SIGINT/SIGTERM, then clean up; exit code."""
+def make_executor(kind: str) -> Any:
+    """An executor by name: ``events`` (rclpy's C++ EventsExecutor: no Python wait-set rebuild per
+    message, a fraction of the CPU per callback) or ``single`` (SingleThreadedExecutor). ``events``
+    falls back to ``single`` when this rclpy has no EventsExecutor. The environment variable
+    ``STS_MONITOR_EXECUTOR`` overrides ``kind`` (for comparisons)."""
+    kind = os.environ.get("STS_MONITOR_EXECUTOR", kind) or kind
+    if kind not in ("events", "single"):
+        raise ValueError(f"STS_MONITOR_EXECUTOR / executor {kind!r}: use 'events' or 'single'")
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # pragma: no cover - rclpy before 7.1.x / Kilted
+            return rclpy.executors.SingleThreadedExecutor()
+        return EventsExecutor()
+    return rclpy.executors.SingleThreadedExecutor()
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, executor: str = "single") -> int:
+    """Init rclpy with ``args``, build the node, spin until SIGINT/SIGTERM, then clean up; exit code.
+
+    ``executor``: see :func:`make_executor`. After the node is built the objects made so far are
+    moved out of the garbage collector's reach (``gc.freeze``) so that the per-message path does not
+    pay for scanning the profile and the imported modules in a collection.
+    """
     rclpy.init(args=sys.argv if args is None else args)
     node: Node | None = None
     stop = {"flag": False}
@@ -88,10 +112,12 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     code = 0
     try:
         node = factory()
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
+        ex = make_executor(executor)
+        ex.add_node(node)
+        gc.collect()
+        gc.freeze()
         while not stop["flag"] and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            ex.spin_once(timeout_sec=0.1)
     except Exception as exc:  # a failure to start (bad parameters, unreadable profile): say so, exit 2
         print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
         code = 2

@@ -67,6 +67,14 @@ def judge_com(monitor: BalanceMonitor, msg: Any) -> MonitorOutput:
     return monitor.on_com(stamp, pos, vel, acc, valid, lag, subject, frame)
 
 
+def judge_com_fields(monitor: BalanceMonitor, f: Any) -> MonitorOutput:
+    """A decoded ComState (:class:`sts_monitor.ros.cdr.ComFields`) through the monitor; same values
+    as :func:`judge_com` on the message (REP-103 x/z are the core x/y)."""
+    p, v, a = f.position, f.velocity, f.acceleration
+    return monitor.on_com(f.stamp_ns, (p[0], p[2]), (v[0], v[2]), (a[0], a[2]), f.valid, f.filter_lag, f.subject,
+                          f.frame_id)
+
+
 def judge_com_out(monitor: BalanceMonitor, c: ComOut) -> MonitorOutput:
     """A :class:`ComOut` straight into the monitor (replay without serialising); same values as
     :func:`judge_com` on the ComState built from it."""

@@ -143,7 +143,7 @@ def test_monitor_is_deterministic_and_independent_of_side_channel_arrival_order(
 
 
 def _same(x, y) -> bool:
-    for f in x.__dataclass_fields__:
+    for f in x._fields:
         u, v = getattr(x, f), getattr(y, f)
         if isinstance(u, float) and math.isnan(u) and math.isnan(v):
             continue
