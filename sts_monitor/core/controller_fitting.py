@@ -78,16 +78,55 @@ def _design(X: FloatArray, V: NDArray[np.bool_], j: int, need: int) -> NDArray[n
 
 
 def fit_fffb(trials: Sequence[NormalisedTrial], mass: float) -> FeedForwardFeedbackController:
-    """FF+FB controller by linear least squares per knot (Holmes 2020, eq. 2.11)."""
+    """FF+FB controller by linear least squares per knot (Holmes 2020, eq. 2.11).
+
+    Knots with fewer than 5 valid samples (perturbation masking, Remark 2.1) or regressors of
+    rank < 5 are under-determined; as for Input Bounds (:func:`fit_input_bounds`) they are not
+    refused but get the ridge ``UNDERDETERMINED_RIDGE * n * |sd (k - k_ref) / us|^2`` toward
+    ``k_ref``, the mean slopes of the nearest well-determined knot on each side (``sd``: state
+    spread of those neighbours' samples; ``us``: spread of the knot's inputs); the offset stays
+    unpenalised. Well-determined knots are plain least squares.
+    """
     X, U, V = _stack(trials)
-    K = np.empty((N_STEPS + 1, 2, 4))
-    b = np.empty((N_STEPS + 1, 2))
-    for j in range(N_STEPS + 1):
-        sel = _design(X, V, j, 5)
+    nk = N_STEPS + 1
+    K = np.empty((nk, 2, 4))
+    b = np.empty((nk, 2))
+    good = np.array([_well_determined(X, V, j) for j in range(nk)])
+    if not good.any():
+        _design(X, V, int(np.argmin(V.sum(axis=0))), 5)  # raises with the knot and its count
+        raise ControllerError("no knot has training states of rank 5")
+    for j in np.flatnonzero(good):
+        sel = V[:, j]
         a = np.concatenate([X[sel, j], np.ones((int(sel.sum()), 1))], axis=1)
         coef, *_ = np.linalg.lstsq(a, U[sel, j], rcond=None)  # (5, 2)
         K[j] = coef[:4].T
         b[j] = coef[4]
+    good_idx = np.flatnonzero(good)
+    for j in np.flatnonzero(~good):
+        sel = V[:, j]
+        if not sel.any():
+            raise ControllerError(f"knot {j} (t = {KNOTS[j]:.3f}) has 0 valid training samples")
+        left, right = good_idx[good_idx < j], good_idx[good_idx > j]
+        nb = [int(i[-1]) for i in (left,) if i.size] + [int(i[0]) for i in (right,) if i.size]
+        k_ref = K[nb].mean(axis=0)  # (2, 4)
+        pooled = np.concatenate([X[V[:, i], i] for i in nb], axis=0)
+        mu, sd = pooled.mean(axis=0), pooled.std(axis=0)
+        sd = np.where(sd > 1e-12 * max(1.0, float(np.abs(mu).max(initial=0.0))), sd, 1.0)
+        x = X[sel, j]
+        n = x.shape[0]
+        a = np.concatenate([(x - mu) / sd, np.ones((n, 1))], axis=1)
+        for ax in range(2):
+            u = U[sel, j, ax]
+            uc = float(u.mean())
+            us = max(float(np.abs(u - uc).max(initial=0.0)), 1e-12 * max(1.0, abs(uc)))
+            v = (u - uc) / us
+            w = UNDERDETERMINED_RIDGE * n
+            R = np.diag([w, w, w, w, 0.0])
+            z_ref = np.concatenate([k_ref[ax] * sd / us, [0.0]])
+            z = np.linalg.solve(a.T @ a + R, a.T @ v + R @ z_ref)
+            k = z[:4] * us / sd
+            K[j, ax] = k
+            b[j, ax] = uc + us * z[4] - float(mu @ k)
     return FeedForwardFeedbackController(K=K, b=b, mass=mass)
 
 

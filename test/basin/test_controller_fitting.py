@@ -122,3 +122,40 @@ def test_fitting_refuses_too_few_valid_samples():
         fit_input_bounds(trials, MASS)
     with pytest.raises(ControllerError, match="no successful trials"):
         fit_fffb([], MASS)
+
+
+def test_fffb_underdetermined_knot_is_ridged_toward_its_neighbours():
+    # perturbation masking leaves 3 samples at knot 100: the fit must not refuse the controller
+    K, b = smooth_gains()
+    trials = linear_policy_trials(8, K, b, noise=0.0, seed=2)
+    for t in trials[:5]:
+        t.valid[100] = False
+    ctrl = fit_fffb(trials, MASS)
+    # noise-free: the neighbours recover K exactly, the 3 samples lie on that plane
+    np.testing.assert_allclose(ctrl.K[100], K[100], rtol=1e-3, atol=1e-2)
+    np.testing.assert_allclose(ctrl.b[100], b[100], rtol=1e-3, atol=1e-2 * np.abs(b[100]).max())
+    # well-determined knots are untouched plain least squares
+    np.testing.assert_allclose(ctrl.K[99], K[99], rtol=1e-6, atol=1e-6)
+
+
+def test_fffb_underdetermined_knot_of_noisy_data_fits_its_samples_in_the_mean():
+    K, b = smooth_gains()
+    trials = linear_policy_trials(9, K, b, noise=1.0, seed=5)
+    for t in trials[:6]:
+        t.valid[60] = False
+    ctrl = fit_fffb(trials, MASS)
+    x = np.stack([t.states[60] for t in trials[6:]])
+    u = np.stack([t.inputs[60] for t in trials[6:]])
+    resid = u - (x @ ctrl.K[60].T + ctrl.b[60])
+    # the offset is unpenalised, so the residuals of the knot's own samples average to zero
+    np.testing.assert_allclose(resid.mean(axis=0), 0.0, atol=1e-8 * np.abs(u).max())
+    assert np.all(np.isfinite(ctrl.K)) and np.all(np.isfinite(ctrl.b))
+
+
+def test_fffb_knot_without_samples_is_refused_by_name():
+    K, b = smooth_gains()
+    trials = linear_policy_trials(8, K, b, noise=1.0)
+    for t in trials:
+        t.valid[42] = False
+    with pytest.raises(ControllerError, match="knot 42 .* 0 valid training samples"):
+        fit_fffb(trials, MASS)
