@@ -55,7 +55,7 @@ class EvaluationError(StsMonitorError):
 # ------------------------------------------------------------------------------------------ gauges
 def gauge_bounds(centers: FloatArray, generators: FloatArray, points: FloatArray,
                  thresholds: tuple[float, ...] = DILATIONS, max_iter: int = 30, rtol: float = 1e-9,
-                 return_directions: bool = False) -> Any:
+                 return_directions: bool = False, stop_above: float | None = None) -> Any:
     """Lower and upper bounds of ``beta(x) = min ||b||_inf s.t. c + G b = x`` for many (set, point) pairs.
 
     Lawson's iteration: with positive weights ``w``, ``b = W G' (G W G')^-1 (x - c)`` is feasible
@@ -72,6 +72,9 @@ def gauge_bounds(centers: FloatArray, generators: FloatArray, points: FloatArray
     points : (M, 4) array
     thresholds : tuple of float
         Decision levels (1 and the dilations).
+    stop_above : float, optional
+        Stop every pair as soon as one pair's lower bound exceeds this level (the pairs are the
+        steps of one trajectory: one step surely outside the largest dilation decides them all).
 
     Returns
     -------
@@ -121,6 +124,8 @@ def gauge_bounds(centers: FloatArray, generators: FloatArray, points: FloatArray
         close = up - lo <= rtol * np.maximum(up, 1.0)
         done = ~straddle | close
         active[idx[done]] = False
+        if stop_above is not None and np.any(lo > stop_above):
+            break
         wn = wi * np.abs(b)
         tot = wn.sum(axis=1, keepdims=True)
         w[idx] = np.where(tot > 0, wn / np.where(tot > 0, tot, 1.0), wi)
@@ -248,6 +253,48 @@ def decide(centers: FloatArray, generators: FloatArray, points: FloatArray, thre
     return val, n_new
 
 
+def decide_trajectory(centers: FloatArray, generators: FloatArray, points: FloatArray,
+                      thresholds: tuple[float, ...] = DILATIONS) -> tuple[dict[float, FloatArray], int]:
+    """Per-threshold gauge values that decide exactly whether one trajectory leaves each dilation.
+
+    The same decision as :func:`tight_bounds` followed by :func:`decide`, with work done only
+    where a decision needs it:
+
+    1. Lawson's bounds (:func:`gauge_bounds`) for all steps at once, stopped for the whole
+       trajectory as soon as one step is surely outside the largest dilation (then it leaves
+       every dilation);
+    2. per threshold, largest first: a step surely outside, or every step surely inside, decides
+       it; otherwise the undecided steps are refined (:func:`refine_gauge`) in time order, and
+       solved by the LP of eq. (2.16) if still undecided, until one is outside or none is left.
+       Refinements and LP optima are shared between thresholds.
+
+    Returns the values to hand to the trajectory check per threshold (exact where solved, else a
+    bound on the correct side of that threshold: the upper bound of steps surely inside, the
+    lower bound elsewhere, so the first reported exit is the first step *proven* outside) and the
+    number of LPs solved.
+    """
+    thr = sorted({float(t) for t in thresholds})
+    lo, up, dirs = gauge_bounds(centers, generators, points, tuple(thr), return_directions=True,
+                                stop_above=thr[-1])
+    refined = np.zeros(lo.shape[0], dtype=bool)
+    solved: dict[int, float] = {}
+    out: dict[float, FloatArray] = {}
+    for s in reversed(thr):
+        if not np.any(lo > s):
+            for i in np.flatnonzero((lo <= s) & (up > s) & (up - lo > 1e-9)):
+                if not refined[i]:
+                    lo[i], up[i] = refine_gauge(centers[i], generators[i], points[i], dirs[i], lo[i], up[i])
+                    refined[i] = True
+                if lo[i] <= s < up[i] and up[i] - lo[i] > 1e-9:
+                    if i not in solved:
+                        solved[i] = _lp(centers[i], generators[i], points[i])
+                    lo[i] = up[i] = solved[i]
+                if lo[i] > s:
+                    break
+        out[s] = np.where(up <= s, up, lo)
+    return out, len(solved)
+
+
 # --------------------------------------------------------------------------------------- records
 @dataclass
 class EvalTrial:
@@ -317,7 +364,15 @@ def _to_prepared(tr: EvalTrial) -> Any:
                            segment=SimpleNamespace(T=tr.T), condition=tr.condition)
 
 
-def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...]) -> tuple[list[TrialResult], int, int]:
+def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
+           method: str = "fast") -> tuple[list[TrialResult], int, int]:
+    """Check one trial against one basin at every dilation.
+
+    ``method``: ``"fast"`` (:func:`decide_trajectory`), ``"bounds"`` (the former path: every
+    undecided step refined, then :func:`decide`) or ``"lp"`` (the reference: the LP of eq. 2.16
+    at every checked step). All three give the same predictions; ``max_gauge`` and the first exit
+    are exact only with ``"lp"`` (the others report bounds on the correct side of each threshold).
+    """
     from sts_monitor.core.trajectory_check import check_trajectory
 
     for what, v in (("step", tr.step_norm), ("sit", tr.sit_norm)):
@@ -335,16 +390,27 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...]) -
     steps = np.flatnonzero((tk >= start) & (tk <= end))
     n_lp = 0
     out = []
+    vals: dict[float, FloatArray] = {}
     if steps.size:
         C, G, X = basin.centers[steps], basin.generators[steps], x[steps]
-        lo, up = tight_bounds(C, G, X, dilations)
-        cache: dict[int, float] = {}
+        if method == "fast":
+            vals, n_lp = decide_trajectory(C, G, X, dilations)
+        elif method == "bounds":
+            lo, up = tight_bounds(C, G, X, dilations)
+            cache: dict[int, float] = {}
+            for s in dilations:
+                vals[float(s)], n_new = decide(C, G, X, s, lo, up, cache)
+                n_lp += n_new
+        elif method == "lp":
+            exact = np.array([_lp(C[i], G[i], X[i]) for i in range(steps.size)])
+            vals = {float(s): exact for s in dilations}
+            n_lp = int(steps.size)
+        else:
+            raise EvaluationError(f"unknown gauge method {method!r}; use fast, bounds or lp")
     for s in dilations:
         beta = np.full(N_STEPS, np.nan)
         if steps.size:
-            val, n_new = decide(C, G, X, s, lo, up, cache)
-            n_lp += n_new
-            beta[steps] = val
+            beta[steps] = vals[float(s)]
         chk = check_trajectory(lambda k, _x, s=s: float(beta[k] / s), np.nan_to_num(x), tr.pert_norm, tf, None)
         out.append(TrialResult(tr.trial_id, tr.subject, tr.strategy, tr.condition, tr.outcome, tr.force_level,
                                name, s, chk.prediction, chk.max_gauge, chk.max_gauge_percent,
@@ -354,11 +420,12 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...]) -
 
 def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str, ...] = BASIN_TYPES,
                    dilations: tuple[float, ...] = DILATIONS, max_order: float = 200.0,
-                   lqr_starts: int = 3) -> GroupEvaluation:
+                   lqr_starts: int = 3, gauge_method: str = "fast") -> GroupEvaluation:
     """Leave-one-out evaluation of one subject and strategy (§2.5.3).
 
     Input Bounds is evaluated without dilation only (as in Table 5); the other types at every
-    dilation in ``dilations``.
+    dilation in ``dilations``. ``gauge_method`` is passed to :func:`_check` (``"lp"`` is the slow
+    reference path: one LP per checked step).
     """
     from sts_monitor.core.calibration import CalibrationError, FitSettings, fit_basins
 
@@ -388,7 +455,7 @@ def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str,
     def check_all(basins: dict[str, Any], tr: EvalTrial) -> None:
         for name, basin in basins.items():
             try:
-                res, n_lp, n = _check(basin, tr, name, dil(name))
+                res, n_lp, n = _check(basin, tr, name, dil(name), gauge_method)
             except StsMonitorError as exc:
                 ge.skipped.append(f"{where}: {exc}; not evaluated")
                 return

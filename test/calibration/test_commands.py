@@ -73,3 +73,19 @@ def test_no_bags_is_a_clear_error(tmp_path, capsys):
     rc = main(["fit", str(tmp_path), "--out", str(tmp_path / "o"), "--quiet"])
     assert rc == 2
     assert "no rosbag2 bags" in capsys.readouterr().err
+
+
+def test_fast_leave_one_out_equals_the_one_lp_per_step_reference(fitted):
+    # the whole leave-one-out (fits, folds, checks at every dilation) with the fast gauges and
+    # with the reference path (the LP of eq. 2.16 at every checked step) predict the same
+    from sts_monitor.commands.evaluate import groups_from_fit_dir
+    from sts_monitor.core.loo_evaluation import evaluate_group
+
+    groups, _ = groups_from_fit_dir(fitted, None)
+    trials, mass = groups[0]
+    got = {}
+    for method in ("fast", "lp"):
+        ge = evaluate_group(trials, mass, basin_types=("fffb", "naive"), max_order=8, gauge_method=method)
+        got[method] = {(r.trial_id, r.basin, r.dilation): r.prediction for r in ge.results}
+    assert got["fast"] and got["fast"] == got["lp"]
+    assert {"success", "fail"} <= set(got["lp"].values())

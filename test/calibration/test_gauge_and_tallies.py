@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sts_monitor.core.loo_evaluation import TrialResult, decide, gauge_bounds, tight_bounds
+from sts_monitor.core.loo_evaluation import TrialResult, decide, decide_trajectory, gauge_bounds, tight_bounds
 from sts_monitor.core.tallies import as_json, as_text, tallies
 from sts_monitor.core.zonotope import Zonotope
 
@@ -37,6 +37,33 @@ def test_bounds_bracket_the_lp_and_decide_exactly():
         # and wherever the bounds decide, they are on the LP's side
         sure = (up <= s) | (lo > s)
         assert np.all((val[sure] > s) == (exact[sure] > s))
+
+
+def test_trajectory_decisions_match_one_lp_per_step():
+    # trajectories whose gauges hover around the dilation levels, so every branch is exercised:
+    # sure exits, sure insides, refinement and LP fallbacks
+    rng = np.random.default_rng(11)
+    n_traj, M, P = 24, 30, 40
+    exits = {1.0: 0, 1.05: 0, 1.25: 0}
+    for j in range(n_traj):
+        G = rng.normal(size=(M, 4, P)) * rng.uniform(0.01, 1.0, size=(M, 1, P))
+        C = rng.normal(size=(M, 4))
+        Z = [Zonotope(C[i], G[i]) for i in range(M)]
+        d = rng.normal(size=(M, 4))
+        beta0 = np.array([Z[i].gauge_lp(C[i] + d[i]) for i in range(M)])
+        target = rng.uniform(0.3, 0.9 + 0.5 * (j % 4) / 3, size=M)  # some trajectories peak near 1-1.4
+        X = C + d * (target / beta0)[:, None]
+        exact = np.array([Z[i].gauge_lp(X[i]) for i in range(M)])
+        vals, n_lp = decide_trajectory(C, G, X)
+        assert 0 <= n_lp <= M
+        for s, v in vals.items():
+            assert np.any(v > s) == np.any(exact > s), (j, s)
+            exits[s] += int(np.any(exact > s))
+            # the first step proven outside is never before the true first exit
+            if np.any(exact > s):
+                assert np.argmax(v > s) >= np.argmax(exact > s)
+    # the sample has both outcomes at every level, so the comparison can fail
+    assert all(0 < k < n_traj for k in exits.values()), exits
 
 
 def _r(outcome: str, pred: str, basin: str = "inputbounds", dil: float = 1.0, st: str = "N",
