@@ -13,16 +13,21 @@ derivative feedback, saturated at the subject's strength limits. A cable pull at
   or heels (a success, Holmes §2.1.3); when the integral passes a threshold the subject steps.
   The toe then moves; the STEP event is stamped when the toe marker has moved 0.0762 m
   (Holmes §2.1.3), ``step_delay`` after the loss of foot equilibrium;
-* sit: a subject who loses balance backwards while the hip is still low (``sit_back_height``)
-  gives up the rise: the controller's reference runs backwards to the seat. The SIT event is the
-  ground-truth rule of Holmes §2.1.3: after seat-off the CoM moves back towards the seat
-  (v_x < 0 and v_y < 0);
-* the earlier wins. Trials of one body run as one vectorised batch.
+* sit: a subject who cannot bring the CoM over the feet while the hip is still low
+  (``sit_back_height`` above its seated height) gives up the rise: either the feet lost
+  equilibrium backwards (the heel impulse), or the extrapolated CoM ``x + v_x/omega0``
+  (omega0 = sqrt(g/h), Hof et al. 2005) is behind the heels with the CoM moving back, so no ankle
+  moment within the foot's support can stop it. The controller's reference then runs back to
+  the seat and the body really sits down. The outcome is a sit when, after seat-off, the
+  subject comes back onto the seat (or gave up the rise); the SIT event is the ground-truth
+  rule of Holmes §2.1.3: the CoM moves back towards the seat (v_x < 0 and v_y < 0);
+* the earlier wins. Trials of one body run as one vectorised batch (:class:`TrialStepper`).
 
 References
 ----------
 Holmes P.D. et al. (2020) R. Soc. Open Sci. 7:191410, §2.1.1, §2.1.3, Appendix A.
 Norman-Gerum V., McPhee J. J. Biomech. Eng., Appendix eqs. 8-10.
+Hof A.L., Gazendam M.G.J., Sinke W.E. (2005) The condition for dynamic stability. J. Biomech. 38:1-8.
 """
 
 from __future__ import annotations
@@ -54,19 +59,27 @@ class ControllerGains:
 
     kp: tuple[float, float, float] = (7.0, 6.0, 5.0)  # [N m/rad/kg]
     kd: tuple[float, float, float] = (0.7, 0.6, 0.5)  # [N m s/rad/kg]
+    #: ankle balance term: ankle moment += m g (com_kp (x - x_ref) + com_kd (v_x - v_x,ref)).
+    #: com_kp > 1 adds a stiffness above gravity's m g h about the ankle (quiet standing is
+    #: stable); com_kd [s] damps the CoM sway.
+    com_kp: float = 1.5  # [-]
+    com_kd: float = 0.45  # [s]
 
 
 @dataclass(frozen=True)
 class OutcomeRules:
     """Thresholds of the outcome detection."""
 
-    tip_impulse: float = 0.20  # leaky tipping impulse per kg (over the toes) that forces a step [N m s/kg]
-    heel_impulse: float = 0.20  # the same backwards, over the heels [N m s/kg]
+    tip_impulse: float = 0.012  # leaky tipping impulse per kg (over the toes) that forces a step [N m s/kg]
+    heel_impulse: float = 0.012  # the same backwards, over the heels [N m s/kg]
     slip_impulse: float = 0.05  # leaky sliding impulse per kg (= velocity) that forces a step [m/s]
     leak: float = 0.3  # time constant of the leaky integrals (recovery by ankle/hip strategy) [s]
-    sit_back_height: float = 0.25  # balance lost backwards with the hip this close to its seated height -> sit [m]
+    sit_back_height: float = 0.32  # balance lost backwards with the hip this close to its seated height -> sit [m]
     step_delay: float = 0.15  # loss of equilibrium -> toe marker 0.0762 m away [s]
     sit_velocity: float = 0.02  # both CoM velocity components below -this [m/s]
+    sit_hold: float = 0.02  # ... for this long (a sustained move back towards the seat) [s]
+    xcom_margin: float = 0.01  # extrapolated CoM this far beyond the toes / behind the heels -> balance lost [m]
+    sit_seat_load: float = 0.05  # seat reloaded with this fraction of body weight after seat-off = back on the seat
     tip_tolerance: float = 0.005  # CoP this far beyond the support still counts as rocking [m]
     after_failure: float = 1.0  # recording continues this long after a failure [s]
     after_standing: float = 1.0  # recording continues this long after standing [s]
@@ -131,13 +144,190 @@ class TrialResult:
     outcome: str  # "success", "step" or "sit"
     events: dict[str, float]  # onset, seat_off, perturbation_onset, step|sit, standing, end
     step_direction: float = 0.0  # +1 forward, -1 backward, 0 none
+    sit_reason: str = ""  # why the subject gave up the rise (sits only)
+    #: while monitored: max tip/heel/slip impulse over its threshold, max extrapolated-CoM
+    #: excursion beyond the toes and behind the heels [m] (-inf: never monitored)
+    balance_peaks: tuple[float, ...] = ()
 
 
-def _reference(body: tlm.ThreeLinkBody, spec: TrialSpec, t: Array) -> tuple[Array, Array, Array, Array]:
+def reference(body: tlm.ThreeLinkBody, spec: TrialSpec, t: Array) -> tuple[Array, Array, Array, Array]:
+    """The trial's reference at times ``t`` on the trial clock: joint angles, velocities,
+    accelerations (each (K, 3)) and the feed-forward joint moments of inverse dynamics (eqs. of
+    Norman-Gerum & McPhee's model, seat contact included) of the time-scaled optimised motion."""
     x, dx, ddx = spec.paths.controls(t, spec.scale, spec.shift)
     th, dth, ddth, _ = tlm.controls_to_joint_space(body, x, dx, ddx)
     ff = tlm.inverse_dynamics(body, th, dth, ddth, spec.paths.seat_height).tau
     return th, dth, ddth, ff
+
+
+class TrialStepper:
+    """Forward simulation of a batch of trials of one body, advanced one integration step at a time.
+
+    :func:`simulate_trials` runs it over precomputed cable forces; the live simulated subject
+    (``sts_monitor.ros.simulated_subject_node``) feeds it the rig's force sample by sample. Each
+    integration step (``dt`` = 1/1920 s, semi-implicit Euler):
+
+    1. controller: feed-forward moments of the reference + joint PD on the relative angles + an
+       ankle balance term on the CoM (an ankle strategy: ``m g (com_kp Δx + com_kd Δv_x)`` on the
+       ankle moment, Δ = actual minus reference CoM), saturated at the strength limits. The
+       joint PD alone is weaker than gravity's toppling stiffness ``m g h`` about the ankle, so a
+       standing subject slowly fell backwards; with the CoM term, quiet standing settles;
+    2. forward dynamics with seat contact and the net cable force at the waist;
+    3. every ``SUBSTEPS`` steps (one 480 Hz frame): the record and the in-loop balance check of
+       :class:`OutcomeRules` (leaky tipping/slipping impulses → step; sit-back rule → the
+       reference runs back to the seat).
+
+    Parameters
+    ----------
+    body : ThreeLinkBody
+    specs : list of TrialSpec
+    gains, rules : ControllerGains, OutcomeRules
+    t_end : float, optional
+        Length of the simulated window [s]; default the latest planned end of the batch.
+    """
+
+    def __init__(self, body: tlm.ThreeLinkBody, specs: list[TrialSpec], gains: ControllerGains = ControllerGains(),
+                 rules: OutcomeRules = OutcomeRules(), t_end: float | None = None) -> None:
+        if not specs:
+            raise TrialSimulationError("TrialStepper needs at least one TrialSpec")
+        self.body, self.specs, self.gains, self.rules = body, list(specs), gains, rules
+        b = self.b = len(specs)
+        self.dt = 1.0 / (FRAME_RATE * SUBSTEPS)
+        t_end = max(s.planned_end for s in specs) if t_end is None else float(t_end)
+        self.n = n = int(np.ceil(t_end * FRAME_RATE * SUBSTEPS)) + 1
+        self.t = np.arange(n) * self.dt
+        refs = [reference(body, s, self.t) for s in specs]
+        th_r = np.stack([r[0] for r in refs])  # (B, n, 3)
+        dth_r = np.stack([r[1] for r in refs])
+        self.ff = np.stack([r[3] for r in refs])
+        self.phi_r = tlm.relative_angles(th_r)
+        self.dphi_r = tlm.relative_angles(dth_r)
+        com_r, vcom_r, _ = tlm.com_state(body, th_r, dth_r, np.zeros_like(th_r))
+        self.xc_r, self.vc_r = com_r[..., 0], vcom_r[..., 0]
+        self._aw = (body.masses / body.masses.sum()) @ tlm._coeffs(body)  # CoM = sum_j aw_j e(theta_j)
+        self.seat_h = np.array([s.paths.seat_height for s in specs])
+        self.kp = body.mass * np.asarray(gains.kp)
+        self.kd = body.mass * np.asarray(gains.kd)
+        self.mg = body.mass * tlm.G
+        self.lo, self.hi = body.strength.bounds()
+        self.th = th_r[:, 0].copy()
+        self.dth = np.zeros((b, 3))
+        self.nf = (n - 1) // SUBSTEPS + 1
+        self.rec = {k: np.zeros((b, self.nf, 3)) for k in ("theta", "dtheta", "ddtheta", "tau")}
+        self.rec_seat = np.zeros((b, self.nf, 2))
+        self.rec_cable = np.zeros((b, self.nf))
+        self.k = 0  # next integration step
+        self._rows = np.arange(b)
+        self._zeros = np.zeros(b)
+        self.onset = np.array([s.true_onset for s in specs])
+        self.window_end = np.array([s.to_trial_clock(s.nominal_events.standing) + 0.8 for s in specs])
+        self.y_sit = np.array([s.paths.postures.y_sit for s in specs])
+        self.decay = np.exp(-1.0 / (FRAME_RATE * rules.leak))
+        self.jf, self.jb, self.js = np.zeros(b), np.zeros(b), np.zeros(b)
+        # highest impulse / threshold reached (tip, heel, slip) and extrapolated-CoM excursions
+        # beyond the toes / behind the heels [m] while monitored
+        self.peaks = np.full((b, 5), -np.inf)
+        self.seat_off = np.zeros(b, dtype=bool)
+        self.lost = np.full(b, -1)  # frame index of the loss of balance (step)
+        self.lost_dir = np.zeros(b)
+        self.sit_back = np.full(b, -1)  # integration step at which the subject gave up the rise
+        self.sit_reason = [""] * b
+        self.thr_t, self.thr_h = rules.tip_impulse * body.mass, rules.heel_impulse * body.mass
+        self.thr_s = rules.slip_impulse * body.mass
+
+    @property
+    def done(self) -> bool:
+        """The whole window has been stepped."""
+        return self.k >= self.n
+
+    @property
+    def frames_recorded(self) -> int:
+        return (self.k - 1) // SUBSTEPS + 1 if self.k > 0 else 0
+
+    def step(self, cable: Array | float) -> None:
+        """One integration step with the net horizontal cable force ``cable`` [N] (per trial)."""
+        if self.done:
+            raise TrialSimulationError(f"the trial window of {self.n} steps has been stepped through")
+        k, body, rows = self.k, self.body, self._rows
+        fcx = np.broadcast_to(np.asarray(cable, dtype=float), (self.b,))
+        back = self.sit_back >= 0
+        # reference index: forward, or mirrored about the give-up instant for trials sitting back
+        kr = np.where(back, np.clip(2 * self.sit_back - k, 0, self.n - 1), k)
+        sgn = np.where(back, -1.0, 1.0)
+        th, dth = self.th, self.dth
+        phi = tlm.relative_angles(th)
+        dphi = tlm.relative_angles(dth)
+        tau = self.ff[rows, kr] + self.kp * (self.phi_r[rows, kr] - phi) + self.kd * (sgn[:, None] * self.dphi_r[rows, kr] - dphi)
+        e0, e1 = np.cos(th), np.sin(th)
+        xc = e0 @ self._aw
+        vc = (-e1 * dth) @ self._aw
+        tau[:, 0] += self.mg * (self.gains.com_kp * (xc - self.xc_r[rows, kr]) + self.gains.com_kd * (vc - sgn * self.vc_r[rows, kr]))
+        tau = np.clip(tau, self.lo, self.hi)
+        fc = np.stack([fcx, self._zeros], axis=-1)
+        ddth, fseat = tlm.forward_accelerations(body, th, dth, tau, self.seat_h, fc)
+        if k % SUBSTEPS == 0:
+            self._frame(k // SUBSTEPS, th, dth, ddth, tau, fseat, fc, xc, vc)
+        self.dth = dth + self.dt * ddth
+        self.th = th + self.dt * self.dth
+        self.k = k + 1
+
+    def _frame(self, j: int, th: Array, dth: Array, ddth: Array, tau: Array, fseat: Array, fc: Array,
+               xc: Array, vc: Array) -> None:
+        body, r = self.body, self.rules
+        self.rec["theta"][:, j] = th
+        self.rec["dtheta"][:, j] = dth
+        self.rec["ddtheta"][:, j] = ddth
+        self.rec["tau"][:, j] = tau
+        self.rec_seat[:, j] = fseat
+        self.rec_cable[:, j] = fc[:, 0]
+        tk = self.t[self.k]
+        self.seat_off |= (fseat[:, 1] <= 1e-6) & (tk >= self.onset)
+        active = self.seat_off & (tk <= self.window_end) & (self.lost < 0) & (self.sit_back < 0)
+        if not active.any():
+            return
+        ld = tlm.foot_loads(body, th, dth, ddth, tau, fseat, fc)
+        front = ld.normal * np.maximum(ld.cop - body.mtp, 0.0)
+        back = ld.normal * np.maximum(body.heel - ld.cop, 0.0)
+        self.jf = np.where(active, self.jf * self.decay + front / FRAME_RATE, self.jf)
+        self.jb = np.where(active, self.jb * self.decay + back / FRAME_RATE, self.jb)
+        self.js = np.where(active, self.js * self.decay + np.maximum(ld.error_slip, 0.0) / FRAME_RATE, self.js)
+        # extrapolated CoM (x + v/omega0, omega0 = sqrt(g/h); Hof et al. 2005): outside the
+        # support, no ankle moment the foot can transmit brings the CoM back over the feet
+        y_floor = (np.sin(th) @ self._aw) + body.ankle_height
+        xcom = xc + vc / np.sqrt(tlm.G / np.maximum(y_floor, 0.1))
+        ahead, behind = xcom - body.mtp, body.heel - xcom
+        cur = np.stack([self.jf / self.thr_t, self.jb / self.thr_h, self.js / self.thr_s, ahead, behind], -1)
+        self.peaks = np.where(active[:, None], np.maximum(self.peaks, cur), self.peaks)
+        out_fwd = ahead > r.xcom_margin
+        out_back = (behind > r.xcom_margin) & (vc < 0.0)
+        tipping = (self.jf > self.thr_t) | (self.jb > self.thr_h) | (self.js > self.thr_s)
+        lost = active & (tipping | out_fwd | out_back)
+        lost_dir = np.where(out_fwd, 1.0, np.where(out_back, -1.0,
+                            np.where(self.jf / self.thr_t >= self.jb / self.thr_h, 1.0, -1.0)))
+        # sit-back rule: losing balance backwards while the hip is still low, the subject cannot
+        # step back (the seat is there): it gives up the rise and sits back down
+        hip_y = tlm.joint_positions(body, th)["hip"][:, 1]
+        low = (hip_y - self.y_sit) < r.sit_back_height
+        give_up = lost & (lost_dir < 0) & low
+        for i in np.nonzero(give_up)[0]:
+            self.sit_back[i] = self.k
+            self.sit_reason[i] = ("extrapolated CoM behind the heels" if out_back[i]
+                                  else "backward loss of foot equilibrium")
+        step = lost & ~give_up
+        self.lost = np.where(step, j, self.lost)
+        self.lost_dir = np.where(step, lost_dir, self.lost_dir)
+
+    def results(self) -> list[TrialResult]:
+        """Outcome rules applied to each trial's record (up to the last recorded frame)."""
+        nf = self.frames_recorded
+        tf = self.t[::SUBSTEPS][:nf]
+        return [
+            _finish(self.body, self.specs[i], tf, {k: v[i, :nf] for k, v in self.rec.items()}, self.rec_seat[i, :nf],
+                    self.rec_cable[i, :nf], self.rules, int(self.lost[i]), float(self.lost_dir[i]),
+                    int(self.sit_back[i] // SUBSTEPS) if self.sit_back[i] >= 0 else -1, self.sit_reason[i],
+                    tuple(float(x) for x in self.peaks[i]))
+            for i in range(self.b)
+        ]
 
 
 def simulate_trials(
@@ -146,7 +336,7 @@ def simulate_trials(
     gains: ControllerGains = ControllerGains(),
     rules: OutcomeRules = OutcomeRules(),
 ) -> list[TrialResult]:
-    """Simulate trials of one body as one batch (semi-implicit Euler, 4 substeps per frame).
+    """Simulate trials of one body as one batch (:class:`TrialStepper`, 4 substeps per frame).
 
     Parameters
     ----------
@@ -162,92 +352,27 @@ def simulate_trials(
     """
     if not specs:
         return []
-    b = len(specs)
-    dt = 1.0 / (FRAME_RATE * SUBSTEPS)
-    t_end = max(s.planned_end for s in specs)
-    n = int(np.ceil(t_end * FRAME_RATE * SUBSTEPS)) + 1
-    t = np.arange(n) * dt
-    refs = [_reference(body, s, t) for s in specs]
-    th_r = np.stack([r[0] for r in refs])  # (B, n, 3)
-    dth_r = np.stack([r[1] for r in refs])
-    ff = np.stack([r[3] for r in refs])
-    phi_r = tlm.relative_angles(th_r)
-    dphi_r = tlm.relative_angles(dth_r)
-    cable = np.zeros((b, n))
+    st = TrialStepper(body, specs, gains, rules)
+    cable = np.zeros((st.b, st.n))
     for i, s in enumerate(specs):
         if s.pull is not None:
-            cable[i] = s.pull.net_force(t)
-    seat_h = np.array([s.paths.seat_height for s in specs])
-    kp = body.mass * np.asarray(gains.kp)
-    kd = body.mass * np.asarray(gains.kd)
-    lo, hi = body.strength.bounds()
-    th = th_r[:, 0].copy()
-    dth = np.zeros((b, 3))
-    nf = (n - 1) // SUBSTEPS + 1
-    rec = {k: np.zeros((b, nf, 3)) for k in ("theta", "dtheta", "ddtheta", "tau")}
-    rec_seat = np.zeros((b, nf, 2))
-    zeros = np.zeros(b)
-    rows = np.arange(b)
-    # online balance monitor (per frame): leaky impulses of the moment / friction the floor
-    # could not supply, evaluated after seat-off and until 0.8 s after the planned standing
-    onset = np.array([s.true_onset for s in specs])
-    window_end = np.array([s.to_trial_clock(s.nominal_events.standing) + 0.8 for s in specs])
-    y_sit = np.array([s.paths.postures.y_sit for s in specs])
-    decay = np.exp(-1.0 / (FRAME_RATE * rules.leak))
-    jf, jb, js = np.zeros(b), np.zeros(b), np.zeros(b)
-    seat_off = np.zeros(b, dtype=bool)
-    lost = np.full(b, -1)  # frame index of the loss of balance
-    lost_dir = np.zeros(b)
-    sit_back = np.full(b, -1)  # step index at which the reference was reversed (sitting back)
-    thr_t, thr_s = rules.tip_impulse * body.mass, rules.slip_impulse * body.mass
-    thr_h = rules.heel_impulse * body.mass
-    for k in range(n):
-        # reference index: forward, or mirrored about the switch for trials sitting back down
-        kr = np.where(sit_back >= 0, np.maximum(2 * sit_back - k, 0), k)
-        sgn = np.where(sit_back >= 0, -1.0, 1.0)[:, None]
-        phi = tlm.relative_angles(th)
-        dphi = tlm.relative_angles(dth)
-        tau = ff[rows, kr] + kp * (phi_r[rows, kr] - phi) + kd * (sgn * dphi_r[rows, kr] - dphi)
-        tau = np.clip(tau, lo, hi)
-        fc = np.stack([cable[:, k], zeros], axis=-1)
-        ddth, fseat = tlm.forward_accelerations(body, th, dth, tau, seat_h, fc)
-        if k % SUBSTEPS == 0:
-            j = k // SUBSTEPS
-            rec["theta"][:, j] = th
-            rec["dtheta"][:, j] = dth
-            rec["ddtheta"][:, j] = ddth
-            rec["tau"][:, j] = tau
-            rec_seat[:, j] = fseat
-            tk = t[k]
-            seat_off |= (fseat[:, 1] <= 1e-6) & (tk >= onset)
-            active = seat_off & (tk <= window_end) & (lost < 0)
-            if active.any():
-                ld = tlm.foot_loads(body, th, dth, ddth, tau, fseat, fc)
-                front = ld.normal * np.maximum(ld.cop - body.mtp, 0.0)
-                back = ld.normal * np.maximum(body.heel - ld.cop, 0.0)
-                jf = np.where(active, jf * decay + front / FRAME_RATE, jf)
-                jb = np.where(active, jb * decay + back / FRAME_RATE, jb)
-                js = np.where(active, js * decay + np.maximum(ld.error_slip, 0.0) / FRAME_RATE, js)
-                new = active & ((jf > thr_t) | (jb > thr_h) | (js > thr_s))
-                if new.any():
-                    lost = np.where(new, j, lost)
-                    lost_dir = np.where(new, np.where(jf / thr_t >= jb / thr_h, 1.0, -1.0), lost_dir)
-                    hip_y = tlm.joint_positions(body, th)["hip"][:, 1]
-                    low = (hip_y - y_sit) < rules.sit_back_height
-                    sit_back = np.where(new & (lost_dir < 0) & low, k, sit_back)
-        dth = dth + dt * ddth
-        th = th + dt * dth
-    tf = t[::SUBSTEPS][:nf]
-    return [
-        _finish(body, specs[i], tf, {k: v[i] for k, v in rec.items()}, rec_seat[i], cable[i, ::SUBSTEPS][:nf], rules,
-                int(lost[i]), float(lost_dir[i]), bool(sit_back[i] >= 0))
-        for i in range(b)
-    ]
+            cable[i] = s.pull.net_force(st.t)
+    for k in range(st.n):
+        st.step(cable[:, k])
+    return st.results()
 
 
 def _first(mask: Array) -> int:
     idx = np.nonzero(mask)[0]
     return int(idx[0]) if idx.size else -1
+
+
+def _first_sustained(mask: Array, n: int) -> int:
+    """First index from which ``mask`` holds for ``n`` consecutive samples (-1 if never)."""
+    if n <= 1:
+        return _first(mask)
+    run = np.convolve(mask.astype(float), np.ones(n), mode="valid")
+    return _first(run >= n - 0.5)
 
 
 def _finish(
@@ -260,8 +385,18 @@ def _finish(
     rules: OutcomeRules,
     i_lost: int = -1,
     lost_dir: float = 0.0,
-    sat_back: bool = False,
+    i_gave_up: int = -1,
+    gave_up_reason: str = "",
+    balance_peaks: tuple[float, ...] = (),
 ) -> TrialResult:
+    """Outcome and events of a recorded trial (Holmes §2.1.3 ground-truth rules).
+
+    ``i_lost`` is the frame of an in-loop loss of foot equilibrium that makes the subject step,
+    ``i_gave_up`` the frame at which the subject gave up the rise and sat back (-1: neither).
+    A sit is a trial in which, after seat-off, the subject came back onto the seat (or gave up the
+    rise); its SIT event is the first instant after seat-off from which both CoM velocity
+    components stay below ``-sit_velocity`` for ``sit_hold`` s (v_x < 0 and v_y < 0).
+    """
     th, dth, ddth, tau = rec["theta"], rec["dtheta"], rec["ddtheta"], rec["tau"]
     fc = np.stack([cable, np.zeros_like(cable)], axis=-1)
     loads = tlm.foot_loads(body, th, dth, ddth, tau, seat, fc)
@@ -271,29 +406,25 @@ def _finish(
     lift = loads.normal < 0.0
     viol = tip | slip | lift
     onset = spec.true_onset
+    idx = np.arange(len(t))
     i_on = int(np.searchsorted(t, onset))
-    # seat-off
-    unloaded = (seat[:, 1] <= 1e-6) & (np.arange(len(t)) >= i_on)
-    i_off = _first(unloaded)
-    # sit
+    i_off = _first((seat[:, 1] <= 1e-6) & (idx >= i_on))
     y_floor = com[:, 1] + body.ankle_height
-    standing_level = 0.99 * y_floor.max()
-    sit_mask = (vel[:, 0] < -rules.sit_velocity) & (vel[:, 1] < -rules.sit_velocity)
-    if i_off >= 0:
-        sit_mask &= np.arange(len(t)) > i_off
-        # only while the rise is still under way (not the settling after standing)
-        i_stand0 = _first(y_floor >= standing_level)
-        if i_stand0 >= 0:
-            sit_mask &= np.arange(len(t)) < i_stand0
-    else:
-        sit_mask[:] = False
-    i_sit = _first(sit_mask)
     events: dict[str, float] = {"onset": float(onset)}
     if spec.pull is not None:
         events["perturbation_onset"] = float(spec.pull.onset)
-    # a subject who lost balance backwards low in the rise sits back down (detected by the
-    # velocity rule below); any other loss of balance is a step
-    t_step = t[i_lost] + rules.step_delay if (i_lost >= 0 and not sat_back) else np.inf
+    # sit: back on the seat after seat-off (or the rise given up in the loop)
+    i_sit = -1
+    if i_off >= 0:
+        weight = body.mass * tlm.G
+        i_back = _first((seat[:, 1] > rules.sit_seat_load * weight) & (idx > i_off))
+        if i_back >= 0 or i_gave_up >= 0:
+            stop = i_back if i_back >= 0 else len(t)
+            mask = (vel[:, 0] < -rules.sit_velocity) & (vel[:, 1] < -rules.sit_velocity) & (idx > i_off) & (idx < stop)
+            i_sit = _first_sustained(mask, max(1, int(round(rules.sit_hold * FRAME_RATE))))
+            if i_sit < 0 and i_back >= 0:
+                i_sit = i_back  # dropped back onto the seat without a backward CoM velocity
+    t_step = t[i_lost] + rules.step_delay if i_lost >= 0 else np.inf
     t_sit = t[i_sit] if i_sit >= 0 else np.inf
     outcome = "success"
     step_dir = 0.0
@@ -305,13 +436,13 @@ def _finish(
             step_dir = lost_dir
         else:
             outcome, t_fail = "sit", float(t_sit)
-            if i_lost >= 0:
-                events["balance_lost"] = float(t[i_lost])
+            if i_gave_up >= 0:
+                events["balance_lost"] = float(t[i_gave_up])
         events[outcome] = t_fail
     if i_off >= 0 and (outcome == "success" or t[i_off] < t_fail):
         events["seat_off"] = float(t[i_off])
     if outcome == "success":
-        i_st = _first(y_floor >= standing_level)
+        i_st = _first(y_floor >= 0.99 * y_floor.max())
         events["standing"] = float(t[i_st])
         end = min(float(t[i_st]) + rules.after_standing, float(t[-1]))
     else:
@@ -321,5 +452,5 @@ def _finish(
     sl = slice(0, int(keep.sum()))
     return TrialResult(
         spec, t[sl], th[sl], dth[sl], ddth[sl], tau[sl], seat[sl], cable[sl], com[sl], vel[sl], acc[sl],
-        loads.cop[sl], viol[sl], outcome, events, step_dir,
+        loads.cop[sl], viol[sl], outcome, events, step_dir, gave_up_reason if outcome == "sit" else "", balance_peaks,
     )

@@ -21,7 +21,7 @@ Published (REP-103, x anterior, z up; stamps = the simulated instant):
 A step must show in the markers when it happens: the synthesiser's in-loop balance check runs at
 its 480 Hz as the trial is stepped (:class:`TrialStepper`), and the foot markers move as theirs
 do; the ground truth written at the end of the trial is their outcome rules
-(``perturbed_trial._finish``) applied to the recorded trial with that loss of balance. After
+(``perturbed_trial.TrialStepper.results``) applied to the recorded trial. After
 the trial window the subject sits down again (a smooth kinematic return to the seated posture) and
 rests until the next cue.
 """
@@ -33,7 +33,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -69,44 +69,40 @@ def _stamp(t_wall: float):
 
 @dataclass
 class LiveTrial:
-    """One trial being stepped: reference, state, records and the online step rule."""
+    """One trial being stepped: the synthesiser's stepper (a batch of one) and the cue it answers."""
 
     cue_id: str
     strategy: str
     spec: pt.TrialSpec
     t0_wall: float
-    n_sub: int
-    th_r: np.ndarray
-    dphi_r: np.ndarray
-    phi_r: np.ndarray
-    ff: np.ndarray
-    th: np.ndarray
-    dth: np.ndarray
-    k: int = 0  # substep index
-    rec: dict[str, list] = field(default_factory=lambda: {k: [] for k in ("t", "theta", "dtheta", "ddtheta", "tau",
-                                                                           "seat", "cable")})
-    window_end: float = 0.0  # planned standing + 0.8 s on the trial clock (synthesiser's rule)
-    seat_off: bool = False
-    impulses: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    lost: int = -1  # 480 Hz record index of the loss of balance
-    lost_dir: float = 0.0
-    sit_back: int = -1  # substep at which the reference was reversed (sitting back)
+    sim: pt.TrialStepper
 
     @property
     def lost_at(self) -> float | None:
-        """Time of the loss of balance on the trial clock [s], None if balance was kept."""
-        return None if self.lost < 0 else self.lost / pt.FRAME_RATE
+        """Time of the loss of balance that makes the subject step, on the trial clock [s]; None if none."""
+        j = int(self.sim.lost[0])
+        return None if j < 0 else j / pt.FRAME_RATE
+
+    @property
+    def sat_back(self) -> bool:
+        """The subject gave up the rise and is sitting back down."""
+        return bool(self.sim.sit_back[0] >= 0)
+
+    def record(self, key: str) -> np.ndarray:
+        """The 480 Hz record so far: ``t``, ``cable`` or ``seat``."""
+        n = self.sim.frames_recorded
+        if key == "t":
+            return self.sim.t[::pt.SUBSTEPS][:n]
+        return {"cable": self.sim.rec_cable, "seat": self.sim.rec_seat}[key][0, :n]
 
 
 class TrialStepper:
-    """The synthesiser's single-trial simulation, advanced one frame at a time (no ROS here).
+    """The synthesiser's simulation (:class:`perturbed_trial.TrialStepper`) advanced one frame at a time.
 
-    One substep is one iteration of :func:`perturbed_trial.simulate_trials` for a single trial:
-    tracking controller (its reference mirrored once the subject sits back), strength limits,
-    forward dynamics with the cable force; every ``SUBSTEPS`` substeps (480 Hz) the record and the
-    synthesiser's in-loop balance check (leaky impulses after seat-off until 0.8 s after the planned
-    standing; a backward loss of balance low in the rise makes the subject sit back). The only
-    difference: the cable force is ``force_at(wall time)`` per integration step, from the rig.
+    A frame is ``sub`` integration steps of the synthesiser's stepper, each with the cable force
+    ``force_at(wall time)`` from the rig; everything else (controller, strength limits, in-loop
+    balance check, sit-back rule, outcome rules) is the synthesiser's own code, so a live trial and
+    the batch simulation of the same pull agree to rounding.
 
     Parameters
     ----------
@@ -120,78 +116,31 @@ class TrialStepper:
         sub = pt.FRAME_RATE * pt.SUBSTEPS / frame_rate
         if abs(sub - round(sub)) > 1e-9 or round(sub) % pt.SUBSTEPS:
             raise StsMonitorError(f"frame_rate {frame_rate} Hz must divide {pt.FRAME_RATE:.0f} Hz (e.g. 120, 240, 480)")
-        self.body, self.rules, self.sub = body, rules, int(round(sub))
-        self.dt = 1.0 / (pt.FRAME_RATE * pt.SUBSTEPS)
-        self.decay = math.exp(-1.0 / (pt.FRAME_RATE * rules.leak))
-        self.kp = body.mass * np.asarray(gains.kp)
-        self.kd = body.mass * np.asarray(gains.kd)
-        self.lo, self.hi = body.strength.bounds()
+        self.body, self.gains, self.rules, self.sub = body, gains, rules, int(round(sub))
 
     def start(self, cue_id: str, strategy: str, spec: pt.TrialSpec, t0_wall: float) -> LiveTrial:
         """A trial ready to step: the reference over the whole window, the initial state."""
         t_end = spec.planned_end + self.rules.after_failure + 0.5
-        n = int(np.ceil(t_end / self.dt)) + 1
-        th_r, dth_r, _dd, ff = pt._reference(self.body, spec, np.arange(n) * self.dt)
-        return LiveTrial(cue_id, strategy, spec, t0_wall, n, th_r, tlm.relative_angles(dth_r),
-                         tlm.relative_angles(th_r), ff, th_r[0].copy(), np.zeros(3),
-                         window_end=spec.to_trial_clock(spec.nominal_events.standing) + 0.8)
+        return LiveTrial(cue_id, strategy, spec, t0_wall, pt.TrialStepper(self.body, [spec], self.gains, self.rules, t_end))
 
     def done(self, tr: LiveTrial) -> bool:
         """The trial window has been stepped through."""
-        return tr.k + self.sub > tr.n_sub
+        return tr.sim.k + self.sub > tr.sim.n
 
     def finish(self, tr: LiveTrial) -> pt.TrialResult:
         """The synthesiser's outcome rules on the recorded trial (with the in-loop loss of balance)."""
-        rec = {k: np.asarray(v) for k, v in tr.rec.items()}
-        return pt._finish(self.body, tr.spec, rec["t"], {k: rec[k] for k in ("theta", "dtheta", "ddtheta", "tau")},
-                          rec["seat"], rec["cable"], self.rules, tr.lost, tr.lost_dir, tr.sit_back >= 0)
+        return tr.sim.results()[0]
 
     def step_frame(self, tr: LiveTrial, force_at: Callable[[float], float]
                    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Advance one frame (``sub`` substeps); returns (t, theta, CoM [x, y, vx, vy, ax, ay], seat force)."""
-        seat_h = tr.spec.paths.seat_height
-        r = self.rules
-        first = None
+        sim = tr.sim
+        j = sim.k // pt.SUBSTEPS  # the frame recorded by this call's first substep
         for _ in range(self.sub):
-            k = tr.k
-            kr = min(max(2 * tr.sit_back - k, 0) if tr.sit_back >= 0 else k, tr.n_sub - 1)
-            sgn = -1.0 if tr.sit_back >= 0 else 1.0
-            t = k * self.dt
-            fc = np.array([force_at(tr.t0_wall + t), 0.0])
-            phi = tlm.relative_angles(tr.th)
-            dphi = tlm.relative_angles(tr.dth)
-            tau = tr.ff[kr] + self.kp * (tr.phi_r[kr] - phi) + self.kd * (sgn * tr.dphi_r[kr] - dphi)
-            tau = np.clip(tau, self.lo, self.hi)
-            ddth, fseat = tlm.forward_accelerations(self.body, tr.th, tr.dth, tau, seat_h, fc)
-            if k % pt.SUBSTEPS == 0:
-                j = k // pt.SUBSTEPS
-                vals = (t, tr.th.copy(), tr.dth.copy(), ddth, tau, fseat, fc[0])
-                for key, v in zip(("t", "theta", "dtheta", "ddtheta", "tau", "seat", "cable"), vals):
-                    tr.rec[key].append(v)
-                if first is None:
-                    first = vals
-                tr.seat_off |= bool(fseat[1] <= 1e-6 and t >= tr.spec.true_onset)
-                if tr.seat_off and t <= tr.window_end and tr.lost < 0:
-                    ld = tlm.foot_loads(self.body, tr.th, tr.dth, ddth, tau, fseat, fc)
-                    front = float(ld.normal * max(float(ld.cop) - self.body.mtp, 0.0))
-                    back = float(ld.normal * max(self.body.heel - float(ld.cop), 0.0))
-                    jf, jb, js = tr.impulses
-                    jf = jf * self.decay + front / pt.FRAME_RATE
-                    jb = jb * self.decay + back / pt.FRAME_RATE
-                    js = js * self.decay + max(float(ld.error_slip), 0.0) / pt.FRAME_RATE
-                    tr.impulses = (jf, jb, js)
-                    thr_t, thr_s = r.tip_impulse * self.body.mass, r.slip_impulse * self.body.mass
-                    if jf > thr_t or jb > thr_t or js > thr_s:
-                        tr.lost, tr.lost_dir = j, (1.0 if jf >= jb else -1.0)
-                        hip_y = float(tlm.joint_positions(self.body, tr.th)["hip"][1])
-                        if tr.lost_dir < 0 and hip_y - tr.spec.paths.postures.y_sit < r.sit_back_height:
-                            tr.sit_back = k
-            tr.dth = tr.dth + self.dt * ddth
-            tr.th = tr.th + self.dt * tr.dth
-            tr.k += 1
-        t, th, dth, ddth, _tau, fseat, _f = first
+            sim.step(force_at(tr.t0_wall + sim.t[sim.k]))
+        th, dth, ddth = (sim.rec[k][0, j] for k in ("theta", "dtheta", "ddtheta"))
         com, vel, acc = tlm.com_state(self.body, th, dth, ddth)
-        return t, th, np.concatenate([com, vel, acc]), fseat
+        return float(sim.t[j * pt.SUBSTEPS]), th.copy(), np.concatenate([com, vel, acc]), sim.rec_seat[0, j].copy()
 
 
 class SimulatedSubject(Node):
@@ -265,7 +214,7 @@ class SimulatedSubject(Node):
         return pt.TrialSpec(cue_id, self.motions[strategy], self.events[strategy], scale=scale, pre=pre)
 
     def _reference(self, spec: pt.TrialSpec, t: np.ndarray):
-        return pt._reference(self.body, spec, t)
+        return pt.reference(self.body, spec, t)
 
     def on_cue(self, msg: TrialEvent) -> None:
         if msg.kind != TrialEvent.KIND_TRIAL_START:
@@ -316,7 +265,7 @@ class SimulatedSubject(Node):
         return self.stepper.step_frame(tr, self._force_at)
 
     def _foot_offset(self, tr: LiveTrial, t: float) -> np.ndarray:
-        if tr.lost_at is None or tr.sit_back >= 0:
+        if tr.lost_at is None or tr.sat_back:
             return np.zeros(2)
         probe = pt.TrialResult(tr.spec, np.array([t]), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)),
                                np.zeros((1, 3)), np.zeros((1, 2)), np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2)),
@@ -328,7 +277,7 @@ class SimulatedSubject(Node):
         return moved[0, 0] - zero[0, 0]
 
     def _finish(self, tr: LiveTrial) -> None:
-        rec = {k: np.asarray(v) for k, v in tr.rec.items()}
+        rec = {k: tr.record(k) for k in ("t", "cable")}
         res = self.stepper.finish(tr)
         on = np.nonzero(np.abs(rec["cable"]) > 0.5)[0]
         pull_t = float(rec["t"][on[0]]) if on.size else math.nan
@@ -337,7 +286,7 @@ class SimulatedSubject(Node):
                  "true_duration": tr.spec.true_duration, "pull_onset": pull_t,
                  "pull_percent_sts": (pull_t - tr.spec.true_onset) / tr.spec.true_duration if on.size else None,
                  "peak_net_force": float(np.max(np.abs(rec["cable"]))) if rec["cable"].size else 0.0,
-                 "balance_lost_at": tr.lost_at, "sat_back": tr.sit_back >= 0}
+                 "balance_lost_at": tr.lost_at, "sat_back": tr.sat_back}
         if on.size:
             res.events["perturbation_onset"] = pull_t
         for name, t_ev in res.events.items():

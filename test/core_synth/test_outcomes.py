@@ -1,0 +1,133 @@
+"""Outcomes of simulated trials come from the dynamics: quiet standing, sitting back, stepping.
+
+Uses a simple hand-made motion (degree-6 paths, trunk lean first; no optimisation, so the test
+does not depend on the optimiser). With the feet 0.08 m behind the default position it is
+feasible; at the default position its CoM is still
+behind the heels after seat-off, which a subject cannot recover: it sits back down.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sts_monitor.core import cable_pull as cp
+from sts_monitor.core import perturbed_trial as pt
+from sts_monitor.core import session_simulation as ss
+from sts_monitor.core import sts_motion as mot
+from sts_monitor.core import three_link_model as tlm
+
+MASS = 80.0
+#: normalised control-point times (hip X, hip Y, trunk): the trunk leans first, the hip rises later
+SHAPE = (
+    np.array([0.05, 0.20, 0.30, 0.45, 0.60, 0.80, 1.0]),
+    np.array([0.20, 0.30, 0.40, 0.50, 0.65, 0.80, 1.0]),
+    np.array([0.00, 0.10, 0.20, 0.35, 0.55, 0.75, 1.0]),
+)
+
+
+def simple_paths(body, seat, foot_shift, duration):
+    """Three equal points open and close each path; one middle point (a 40 deg trunk lean)."""
+    p = mot.default_postures(body, seat, foot_shift)
+    ys = float(p.y_stand(p.x_stand))
+    xs, hs = p.x_sit, p.hat_sit
+    vals = [
+        np.array([xs, xs, xs, 0.5 * (xs + p.x_stand), p.x_stand, p.x_stand, p.x_stand]),
+        np.array([p.y_sit] * 3 + [p.y_sit + 0.3 * (ys - p.y_sit)] + [ys] * 3),
+        np.array([hs, hs, hs, np.radians(40.0), p.hat_stand, p.hat_stand, p.hat_stand]),
+    ]
+    times = [mot.T_SIT_END + 0.05 + duration * s for s in SHAPE]
+    return mot.MotionPaths(times, vals, float(seat), p)
+
+
+def _spec(body, paths, name, pull_at=None, direction="backward", level="high"):
+    ev = ss.nominal_events(body, paths)
+    spec = pt.TrialSpec(name, paths, ev, scale=1.0, pre=0.3)
+    if pull_at is not None:
+        onset = round(spec.true_onset + pull_at * spec.true_duration, 6)
+        spec.pull = cp.CablePull(onset, cp.peak_for_level(level, MASS), direction)
+    return spec
+
+
+@pytest.fixture(scope="module")
+def trials():
+    # a tall, slightly weak subject: with joint PD tracking alone (no ankle balance term) its CoM
+    # drifted 9 cm back after standing up
+    body = tlm.make_body("M", 1.85, MASS, 0.9)
+    seat = mot.thighs_horizontal_seat_height(body)
+    feasible = simple_paths(body, seat, -0.08, 1.6)
+    too_far = simple_paths(body, seat, 0.0, 2.0)
+    specs = [
+        _spec(body, feasible, "nominal"),
+        _spec(body, feasible, "backward_early", pull_at=0.2, direction="backward"),
+        _spec(body, feasible, "forward_mid", pull_at=0.5, direction="forward"),
+        _spec(body, too_far, "cannot_reach_feet"),
+    ]
+    return body, dict(zip([s.trial_id for s in specs], pt.simulate_trials(body, specs)))
+
+
+def test_successful_trial_stands_still_after_standing(trials):
+    body, res = trials
+    r = res["nominal"]
+    assert r.outcome == "success"
+    after = r.t >= r.events["standing"]
+    assert after.sum() > 0.9 * pt.FRAME_RATE * pt.OutcomeRules().after_standing
+    x, y = r.com[after, 0], r.com[after, 1]
+    # a person standing quietly: the CoM stays within 2 cm, it does not drift back and down
+    assert np.ptp(x) < 0.02
+    assert y.max() - y.min() < 0.02
+    assert "sit" not in r.events and "step" not in r.events
+    assert np.all(r.seat[after, 1] <= 1e-6)  # never back on the seat
+
+
+def test_backward_high_pull_early_in_the_rise_sits_back_down(trials):
+    body, res = trials
+    r = res["backward_early"]
+    assert r.outcome == "sit"
+    assert r.sit_reason
+    t_sit = r.events["sit"]
+    assert r.events["seat_off"] < t_sit and r.events["perturbation_onset"] < t_sit
+    i = int(np.searchsorted(r.t, t_sit))
+    # Holmes §2.1.3 ground truth: the CoM moves back towards the seat
+    assert r.com_vel[i, 0] < 0 and r.com_vel[i, 1] < 0
+    # ... and really gets there: back down, the seat carrying most of the weight again
+    assert r.com[-1, 1] < r.com[i, 1]
+    assert abs(r.com[-1, 1] - r.com[0, 1]) < 0.01  # seated height again
+    assert r.com[-1, 0] < r.com[i, 0]
+    assert r.seat[-1, 1] > 0.3 * MASS * tlm.G
+    assert "step" not in r.events and "standing" not in r.events
+
+
+def test_forward_pull_makes_a_forward_step_not_a_sit(trials):
+    _body, res = trials
+    r = res["forward_mid"]
+    assert r.outcome == "step"
+    assert r.step_direction == 1.0
+    assert r.events["step"] == pytest.approx(r.events["balance_lost"] + pt.OutcomeRules().step_delay)
+
+
+def test_rise_that_cannot_bring_the_com_over_the_feet_sits_back(trials):
+    body, res = trials
+    r = res["cannot_reach_feet"]
+    assert r.spec.pull is None
+    assert r.outcome == "sit"
+    i = int(np.searchsorted(r.t, r.events["sit"]))
+    assert r.com_vel[i, 0] < 0 and r.com_vel[i, 1] < 0
+    assert r.seat[-1, 1] > 0.3 * MASS * tlm.G
+
+
+def test_stepper_driven_step_by_step_equals_the_batch(trials):
+    body, res = trials
+    spec = res["backward_early"].spec
+    st = pt.TrialStepper(body, [spec])
+    force = spec.pull.net_force(st.t)
+    while not st.done:
+        st.step(force[st.k])
+    live = st.results()[0]
+    ref = res["backward_early"]
+    np.testing.assert_allclose(live.theta, ref.theta, atol=1e-12)
+    assert live.outcome == ref.outcome and live.events == ref.events
+    with pytest.raises(pt.TrialSimulationError, match="stepped through"):
+        st.step(0.0)
+    with pytest.raises(pt.TrialSimulationError, match="at least one"):
+        pt.TrialStepper(body, [])
