@@ -7,10 +7,15 @@ spawned from the session seed and the (subject, strategy, trial) indices, so a t
 not depend on how many other trials the session has.
 
 Trial tempo: each trial stretches the subject's optimised motion of its strategy in time by a
-log-normal factor of mean 1 (``TEMPO_SIGMA``: 8 % for N and MT, 15 % for QS, whose Table 1
-spread is largest). Durations and accelerations therefore come from the optimisation; they are
-compared with Table 1 (N 1.25 s, MT 1.13 s, QS 2.23 s) rather than forced to it: forcing them
-stretched some subjects' motions so much that the fixed feet could not hold them.
+log-normal factor of mean 1 whose sigma (``TEMPO_SIGMA``) is derived from Table 1's spread of the
+trial time: its coefficient of variation c = SD/mean (N 0.18, MT 0.19, QS 0.40) is a log-normal
+sigma sqrt(ln(1 + c^2)) of 0.18 / 0.18 / 0.38. Part of Table 1's SD is between subjects, which our
+subjects' different optimised motions supply, so the within-subject sigma is N and MT 0.12, QS
+0.30; the factor is clipped to [0.8, 1.6]: time-scaling an optimised motion by less than ~0.85
+needs more torque than a strength-limited subject has, and such nominal trials stepped or sat.
+Durations and accelerations come from the optimisation and are compared with Table 1 (N 1.25 s,
+MT 1.13 s, QS 2.23 s) rather than forced to it: forcing them stretched some subjects' motions so
+much that the fixed feet could not hold them.
 
 References
 ----------
@@ -33,7 +38,8 @@ TABLE1_TRIAL_TIME: dict[str, tuple[float, float]] = {"N": (1.25, 0.23), "MT": (1
 TABLE1_PERT_ONSET: dict[str, tuple[float, float]] = {"N": (0.50, 0.10), "MT": (0.47, 0.11), "QS": (0.51, 0.17)}
 SEAT_HEIGHTS: tuple[float, ...] = (0.42, 0.46, 0.51)
 #: Log-normal sigma of the trial-to-trial tempo factor per strategy.
-TEMPO_SIGMA: dict[str, float] = {"N": 0.08, "MT": 0.08, "QS": 0.15}
+TEMPO_SIGMA: dict[str, float] = {"N": 0.12, "MT": 0.12, "QS": 0.30}
+TEMPO_RANGE: tuple[float, float] = (0.8, 1.6)
 
 
 class SessionPlanError(StsMonitorError):
@@ -142,7 +148,7 @@ def plan_trials(config: SessionConfig, subject: SubjectSpec, subject_index: int)
             r = _rng(config.seed, 2, subject_index, si, ti)
             cond = sp["condition"]
             counters[cond] = counters.get(cond, 0) + 1
-            tempo = float(np.clip(np.exp(r.normal(-0.5 * sigma * sigma, sigma)), 0.6, 1.6))
+            tempo = float(np.clip(np.exp(r.normal(-0.5 * sigma * sigma, sigma)), *TEMPO_RANGE))
             pre = float(r.uniform(0.5, 0.9))
             extra: dict = {}
             if cond == "cable_pull":

@@ -134,19 +134,31 @@ def simulate_session(
     return session
 
 
+def _tally(trials: list[SimulatedTrial]) -> dict:
+    return {
+        "trials": len(trials),
+        "steps": sum(t.result.outcome == "step" for t in trials),
+        "sits": sum(t.result.outcome == "sit" for t in trials),
+    }
+
+
 def summarize(session: SimulatedSession) -> dict:
-    """Counts per strategy and force level, and Table-1 / Fig. 8 statistics of successful trials."""
-    out: dict = {"counts": {}, "strategies": {}}
+    """Counts per strategy, force level and direction, failure rates per level (Holmes Table 3:
+    low 20/196, medium 65/197, high 113/198), and Table-1 / Fig. 8 statistics of successful trials."""
+    out: dict = {"counts": {}, "strategies": {}, "levels": {}}
+    for lv in ("nominal", "foot_shift", "low", "medium", "high"):
+        tl = _tally([t for t in session.trials if (t.plan.level or t.plan.condition) == lv])
+        tl["failure_rate"] = round((tl["steps"] + tl["sits"]) / tl["trials"], 4) if tl["trials"] else float("nan")
+        out["levels"][lv] = tl
     for st in session.config.strategies:
         trials = [t for t in session.trials if t.plan.strategy == st]
         counts = {}
         for lv in ("nominal", "foot_shift", "low", "medium", "high"):
             sel = [t for t in trials if (t.plan.level or t.plan.condition) == lv]
-            counts[lv] = {
-                "trials": len(sel),
-                "steps": sum(t.result.outcome == "step" for t in sel),
-                "sits": sum(t.result.outcome == "sit" for t in sel),
-            }
+            counts[lv] = _tally(sel)
+            if lv in ("low", "medium", "high"):
+                for d in cp.DIRECTIONS:
+                    counts[lv][d] = _tally([t for t in sel if t.plan.direction == d])
         out["counts"][st] = counts
         ok = [t for t in trials if t.result.outcome == "success"]
         times, amin, amax = [], [], []

@@ -70,6 +70,9 @@ def _events(trial: SimulatedTrial) -> list[tuple[float, str, float, str]]:
             if key == "step":
                 detail = json.dumps({"direction": "forward" if r.step_direction > 0 else "backward",
                                      "balance_lost_s": round(r.events.get("balance_lost", float("nan")), 6)})
+            elif key == "sit":
+                detail = json.dumps({"reason": r.sit_reason or "came back onto the seat",
+                                     "gave_up_s": round(r.events.get("balance_lost", float("nan")), 6)})
             out.append((r.events[key], kind, pct(r.events[key]), detail))
     out.append((r.events["end"], "TRIAL_END", pct(r.events["end"]), r.outcome))
     return sorted(out, key=lambda e: e[0])

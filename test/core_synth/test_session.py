@@ -43,6 +43,7 @@ def test_plan_is_reproducible_and_independent_of_session_size():
                            levels=("high",), pulls_per_direction=1, seat_height=0.46)
     assert sp.draw_subjects(big)[0] == sp.draw_subjects(small_config())[0]
     assert {t.condition for t in a} == {"nominal", "foot_shift", "cable_pull"}
+    assert all(sp.TEMPO_RANGE[0] <= t.tempo <= sp.TEMPO_RANGE[1] for t in a)
     with pytest.raises(sp.SessionPlanError, match="strategy"):
         sp.plan_trials(sp.SessionConfig(strategies=("XX",)), sp.draw_subjects(small_config())[0], 0)
 
@@ -71,6 +72,13 @@ def test_session_simulation_is_deterministic_and_bag_round_trips(tmp_path):
     assert sum(e.kind == 6 for e in events) == len(s1.trials)
     pulls = [t for t in s1.trials if t.plan.condition == "cable_pull"]
     assert all("perturbation_onset" in t.result.events for t in pulls)
+    summary = ss.summarize(s1)
+    high = summary["counts"]["N"]["high"]
+    assert high["trials"] == 2 and high["forward"]["trials"] == high["backward"]["trials"] == 1
+    assert high["steps"] + high["sits"] == sum(t.result.outcome != "success" for t in pulls)
+    assert summary["levels"]["high"]["trials"] == 2
+    sits = [e for e in events if e.kind == 4]
+    assert all(set(json.loads(e.detail)) == {"reason", "gave_up_s"} for e in sits)
     # a sit is declared only with both CoM velocity components negative
     for t in s1.trials:
         if t.result.outcome == "sit":
