@@ -3,7 +3,9 @@
 The table is de Leva's adjustment of the Zatsiorsky-Seluyanov parameters (Table 4 of the paper):
 segment length of the reference subject, mass as a fraction of body mass, the centre-of-mass
 (CoM) position as a fraction of the segment length measured from the proximal (cranial for head
-and trunk) end point, and the sagittal radius of gyration as a fraction of the segment length.
+and trunk) end point, and the radius of gyration of de Leva's "sagittal" column as a fraction of
+the segment length. Head and trunk use the rows that end at CERV (cervicale, C7): head
+VERT-CERV and trunk CERV-MIDH, each with its own length, mass fraction, CoM and radius.
 Lengths scale with stature (reference statures 1.735 m female, 1.741 m male), masses with body
 mass. The calibration code reuses the plain functions below to estimate the CoM from markers.
 
@@ -30,12 +32,13 @@ REFERENCE_STATURE_M: dict[str, float] = {"F": 1.735, "M": 1.741}
 # segment: (end points, length F [m], length M [m], mass F, mass M, CoM F, CoM M, r_sag F, r_sag M)
 # CoM and r_sag are fractions of the segment length, CoM measured from the first end point.
 _TABLE: dict[str, tuple[str, float, float, float, float, float, float, float, float]] = {
-    # head: every number is de Leva's VERT-MIDG row (checked against a transcription of Table 4)
-    "head": ("VERT-MIDG", 0.2437, 0.2429, 0.0668, 0.0694, 0.5894, 0.5976, 0.330, 0.362),
-    # trunk: mass, CoM and r_sag are de Leva's SUPR-MIDH row, but the lengths are the CERV-MIDH
-    # ones (SUPR-MIDH: F 0.5293, M 0.5319 m); kept as they are because the simulated sessions and
-    # the demo bag were made with them; an open point of issue 4.
-    "trunk": ("SUPR-MIDH", 0.6148, 0.6033, 0.4257, 0.4346, 0.4151, 0.4486, 0.357, 0.372),
+    # head and trunk: one landmark set, the CERV (C7) rows of Table 4 for length, mass fraction,
+    # CoM and radius of gyration alike, so the HAT chain MIDH -> CERV -> VERT closes: head
+    # VERT-CERV (CoM from VERT), trunk CERV-MIDH (CoM from CERV). (Until nominal-v6 the head
+    # mixed the VERT-CERV length with the VERT-MIDG CoM and radius, and the trunk the CERV-MIDH
+    # length with the SUPR-MIDH CoM and radius.)
+    "head": ("VERT-CERV", 0.2437, 0.2429, 0.0668, 0.0694, 0.4841, 0.5002, 0.271, 0.303),
+    "trunk": ("CERV-MIDH", 0.6148, 0.6033, 0.4257, 0.4346, 0.4964, 0.5138, 0.307, 0.328),
     "upper_arm": ("SJC-EJC", 0.2751, 0.2817, 0.0255, 0.0271, 0.5754, 0.5772, 0.278, 0.285),
     "forearm": ("EJC-WJC", 0.2643, 0.2689, 0.0138, 0.0162, 0.4559, 0.4574, 0.261, 0.276),
     "hand": ("WJC-MET3", 0.0780, 0.0862, 0.0056, 0.0061, 0.7474, 0.7900, 0.531, 0.628),
