@@ -82,9 +82,9 @@ def default_postures(body: tlm.ThreeLinkBody, seat_height: float, foot_shift: fl
 class MotionPaths:
     """Control points of the motion components of the three paths (hip X, hip Y, HAT angle).
 
-    ``times[k]`` and ``values[k]`` hold the ``n_k + 1`` control points of path ``k``; all times
-    lie inside ``(T_SIT_END, T_STAND_START)``, so the sitting and standing components last at
-    least half a second each and the motion component's start and end are free.
+    ``times[k]`` and ``values[k]`` hold the ``n_k + 1`` control points of path ``k``; the first
+    and last times are ``T_SIT_END`` and ``T_STAND_START`` (the sitting and standing components
+    last half a second each, eqs. 1-3) and the interior times are free but in order (eq. 3).
     """
 
     times: list[Array]
@@ -135,6 +135,10 @@ def initial_paths(
 ) -> MotionPaths:
     """The initial paths of degree 6: a slow motion of about ``duration`` seconds (cf. Fig. 2).
 
+    The first and last control points of every motion component lie at ``T_SIT_END`` and
+    ``T_STAND_START`` (the paper's fixed 0.5 s sitting and standing components); the interior
+    points are spread over about ``duration`` seconds from the start.
+
     Deviations from the paper, which starts from cubic paths with two sitting and two standing
     control points (first-derivative continuity): here three equal points open and close each
     motion component, so the acceleration also starts and ends at zero (no jump at onset, whose
@@ -150,8 +154,15 @@ def initial_paths(
         np.array([p.y_sit] * 3 + [p.y_sit + 0.3 * (ys - p.y_sit)] + [ys] * 3),
         np.array([hs, hs, hs, np.radians(40.0), p.hat_stand, p.hat_stand, p.hat_stand]),
     ]
-    t0 = T_SIT_END + 0.05
-    times = [t0 + duration * s for s in _INITIAL_SHAPE]
+    if not (0.5 <= duration <= 3.9):
+        raise ValueError(f"initial duration {duration!r} s outside [0.5, 3.9] s (the motion component spans 4 s)")
+    # eqs. 1-3: the motion component spans [T_SIT_END, T_STAND_START]; the interior control
+    # points are spread over about ``duration`` seconds after the start
+    times = []
+    for s in _INITIAL_SHAPE:
+        tk = T_SIT_END + 0.05 + duration * s
+        tk[0], tk[-1] = T_SIT_END, T_STAND_START
+        times.append(tk)
     return MotionPaths(times, vals, float(seat_height), p)
 
 

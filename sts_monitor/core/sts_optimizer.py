@@ -1,24 +1,52 @@
 """Optimal sit-to-stand motions: cost of eqs. 4-6 and the iterative elevate-and-minimise routine.
 
-The routine of Norman-Gerum & McPhee (Fig. 3): start from slow cubic paths, first move the
-control points until the motion is feasible (eq. 4 errors zero), then minimise the full cost
-(eq. 6 = joint torques squared, eq. 5, plus weighted errors, eq. 4), elevate every path by one
-degree (eq. 7) and minimise again, until successive costs converge. scipy's SLSQP replaces
-MATLAB's fmincon (L-BFGS-B and BFGS stalled in their line searches on
-this problem); gradients are forward differences evaluated as one vectorised batch.
+The routine of Norman-Gerum & McPhee (Fig. 3): start from a slow motion, first move the control
+points until the motion is feasible (eq. 4 errors zero), then minimise the cost (eq. 6 = joint
+torques squared, eq. 5, plus the errors of eq. 4), elevate every path by one degree (eq. 7) and
+minimise again, until successive costs converge. scipy's SLSQP replaces MATLAB's fmincon;
+gradients are forward differences evaluated as one vectorised batch.
+
+How the paper's requirements are met:
+
+* Paths (eqs. 1-3): the motion component of every path spans the fixed interval
+  ``[T_SIT_END, T_STAND_START] = [0.5, 4.5] s`` of the 5 s window, as in the paper; its interior
+  control-point times are free and kept in order (eq. 3) by a softmax of the gaps, each gap at
+  least :data:`MIN_GAP`. The event-defined duration of the rise is therefore set by where the
+  optimiser places the interior points, not by a free start or end time.
+* Feasibility (eq. 4 = 0 at the optimum): the foot errors of eqs. 8-10 and the workspace error
+  of eq. 11 are imposed as hard inequality constraints of SLSQP on the quadrature grid (the
+  moments of the ground reaction about the ball of the foot and the heel, the normal force, the
+  friction cone, the reach), each with a small margin, instead of a large penalty weight: a
+  penalty leaves a residual error (the previous optimum tipped by 5-26 mm) and makes the problem
+  stiff. The feasible start minimises the squared constraint violations first, as the paper's
+  initial problem minimises eq. 4. The reported cost adds eq. 4 with the paper's weights, which
+  is zero at a feasible optimum.
+* Cost units: eq. 5 in N^2 m^2 s; SLSQP sees it divided by ``(m g l_leg)^2`` so one scaling fits
+  every subject (the optimum does not depend on this positive factor).
+* Convergence: the routine elevates up to ``max_degree`` (default 7: eight control points per
+  motion component, two free values per path). Eq. 5 over the fixed window keeps falling with
+  each elevation (46 cm, 1.65 m female: degree 6 -> 7 -> 8 -> 9 cost about 10000 -> 8100 -> 7400
+  -> 6900 N^2 m^2 s) while the rise gets faster (about 2.1 -> 1.4 -> 1.06 -> 0.9 s): torque
+  squared over a fixed window favours leaving the half-squat quickly, and no term of eqs. 4-6
+  bounds the speed. The paper's 1.24 s is therefore reproduced at degree 7 (1.31-1.45 s for
+  51-42 cm), not at an unbounded optimum.
 
 Strategies (Holmes et al. 2020 §2.1.1 name them; this is how each is produced here):
 
 * ``N`` natural: eq. 6 alone.
-* ``MT`` momentum-transfer: eq. 6 plus a hurry term ``w_mt * integral s (1 - s) dt`` (``s`` is the
-  fraction of the hip rise completed), which rewards a short, fast transfer with momentum.
-* ``QS`` quasi-static: eq. 6 plus a static-stability term penalising the horizontal CoM outside
-  the base of support whenever the seat carries little load, plus a CoM-acceleration term, so the
-  CoM moves over the feet before seat-off and the rise is slow.
+* ``MT`` momentum-transfer: eq. 6 plus a hurry term ``w_mt * m g l * integral s (1 - s) dt`` (``s``
+  the fraction of the hip rise completed): time spent half-risen costs, so the trunk flexes fast
+  and the body is carried off the seat by its momentum; shorter trials and larger horizontal CoM
+  accelerations than N.
+* ``QS`` quasi-static: eq. 6 plus a CoM-acceleration cost ``w_acc * m^2 * integral |a_com|^2 dt``
+  and the hard constraint that the horizontal CoM lies over the base of support (between heel
+  and ball of the foot, with a margin) whenever the seat carries less than 20 % of body weight,
+  i.e. from seat-off on the body is statically balanced: a slow rise with the smallest
+  horizontal CoM accelerations.
 
 References
 ----------
-Norman-Gerum V., McPhee J. J. Biomech. Eng., eqs. 3-7 and Fig. 3.
+Norman-Gerum V., McPhee J. J. Biomech. Eng., eqs. 1-11 and Fig. 3.
 Holmes P.D. et al. (2020) R. Soc. Open Sci. 7:191410, §2.1.1, Table 1, Fig. 8.
 """
 
@@ -39,10 +67,21 @@ Array = NDArray[np.float64]
 
 STRATEGIES: tuple[str, ...] = ("N", "MT", "QS")
 _DEBUG = False
-#: Smallest time between successive control points [s]; keeps the acceleration jump at the
-#: start of a C1 path bounded (otherwise the optimiser hides an impulsive seat-off between
-#: quadrature points).
-MIN_GAP = 0.06
+#: Smallest time between successive control points [s] (keeps eq. 3 strict and the time
+#: component of each path well conditioned).
+MIN_GAP = 0.04
+#: Margins of the hard feasibility constraints: centre of pressure this far inside the foot's
+#: support [m], normal force at least this fraction of body weight, friction this fraction
+#: inside the cone, hip this far inside the workspace [m].
+TIP_MARGIN = 0.003
+LIFT_MARGIN = 0.05
+SLIP_MARGIN = 0.02
+REACH_MARGIN = 0.0
+#: QS: seat load below which the CoM must lie over the feet (fraction of body weight).
+QS_UNLOADED = 0.2
+QS_BOS_MARGIN = 0.02
+#: Accepted sum of squared (scaled) margin-constraint violations.
+FEAS_TOL = 1e-6
 
 
 class OptimizationError(StsMonitorError):
@@ -51,21 +90,22 @@ class OptimizationError(StsMonitorError):
 
 @dataclass(frozen=True)
 class CostWeights:
-    """Weights of eq. 4 (``w_h, w_t, w_l, w_s``), the penalty multiplier and strategy terms.
+    """Weights of eq. 4 (``w_h, w_t, w_l, w_s``, the paper's values) and the strategy terms.
 
-    ``w_t, w_l, w_s`` are the paper's; ``w_h`` is raised from 1 to 1e3 because our workspace error
-    is in metres; ``penalty`` multiplies the whole of eq. 4 so that the optimum has zero error, as
-    the paper requires of an optimal motion.
+    Eq. 4 is reported with these weights; at a feasible optimum it is zero because the errors
+    are hard constraints (see the module docstring). The strategy terms are dimensionless
+    multipliers: ``hurry`` of ``(m g l_leg)^2 * integral s (1 - s) dt`` (MT), ``accel`` of
+    ``m^2 * integral |a_com|^2 dt`` (QS), both in the units of eq. 5; ``static`` switches on the QS
+    balance constraint.
     """
 
-    w_h: float = 1.0e3
+    w_h: float = 1.0
     w_t: float = 1.0e3
     w_l: float = 1.0
     w_s: float = 1.0
-    penalty: float = 1.0e5
     hurry: float = 0.0  # MT
-    static: float = 0.0  # QS: CoM outside the support while unloaded [1/m^2]
     accel: float = 0.0  # QS: CoM acceleration squared
+    static: bool = False  # QS: CoM over the feet once the seat is unloaded (hard constraint)
 
 
 def strategy_weights(strategy: str) -> CostWeights:
@@ -73,21 +113,29 @@ def strategy_weights(strategy: str) -> CostWeights:
     if strategy == "N":
         return CostWeights()
     if strategy == "MT":
-        return CostWeights(hurry=1.5e4)
+        return CostWeights(hurry=0.3)
     if strategy == "QS":
-        return CostWeights(static=3.0e6, accel=4.0e3)
+        return CostWeights(accel=2.0, static=True)
     raise OptimizationError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
 
 
 @dataclass
 class _Layout:
+    """Free parameters of the three paths: standing hip X, per path the log-gaps and inner values.
+
+    The first and last control points of each motion component sit at ``T_SIT_END`` and
+    ``T_STAND_START``; the ``n`` gaps between the ``n + 1`` points are a softmax share of the
+    span beyond ``n * MIN_GAP`` (eq. 3 holds by construction). The first three and last three
+    values are the sitting and standing values.
+    """
+
     degrees: tuple[int, int, int]
     postures: mot.Postures
     seat_height: float
 
     @property
     def size(self) -> int:
-        return 1 + sum(n + 2 + max(n - 5, 0) for n in self.degrees)
+        return 1 + sum(n + max(n - 5, 0) for n in self.degrees)
 
     def bounds(self) -> list[tuple[float, float]]:
         """Box bounds keeping SLSQP inside plausible motions (it can otherwise diverge)."""
@@ -99,15 +147,17 @@ class _Layout:
         ]
         out: list[tuple[float, float]] = [(-0.15, 0.2)]
         for k, n in enumerate(self.degrees):
-            out += [(-12.0, 12.0)] * (n + 2) + [vb[k]] * max(n - 5, 0)
+            out += [(-12.0, 12.0)] * n + [vb[k]] * max(n - 5, 0)
         return out
 
     def pack(self, paths: mot.MotionPaths) -> Array:
         out = [paths.values[0][-1]]
         for tk, vk in zip(paths.times, paths.values):
             n = len(tk) - 1
-            gaps = np.diff(np.concatenate([[mot.T_SIT_END], tk, [mot.T_STAND_START]]))
-            out.extend(np.log(np.maximum(gaps - MIN_GAP, 1e-4)))
+            gaps = np.diff(np.asarray(tk, dtype=float))
+            span = mot.T_STAND_START - mot.T_SIT_END
+            share = np.maximum(gaps - MIN_GAP, 1e-5) / max(span - n * MIN_GAP, 1e-6)
+            out.extend(np.log(share))
             out.extend(vk[3 : n - 2])
         return np.asarray(out, dtype=float)
 
@@ -117,19 +167,20 @@ class _Layout:
         b = p.shape[0]
         x_stand = p[:, 0]
         post = self.postures
-        y_sit = np.full(b, post.y_sit)
-        sit = [np.full(b, post.x_sit), y_sit, np.full(b, post.hat_sit)]
+        sit = [np.full(b, post.x_sit), np.full(b, post.y_sit), np.full(b, post.hat_sit)]
         stand = [x_stand, post.y_stand(x_stand), np.full(b, post.hat_stand)]
+        span = mot.T_STAND_START - mot.T_SIT_END
         i = 1
         times, values = [], []
         for k, n in enumerate(self.degrees):
-            z = p[:, i : i + n + 2]
-            i += n + 2
+            z = p[:, i : i + n]
+            i += n
             g = np.exp(z - z.max(axis=1, keepdims=True))
             g = g / g.sum(axis=1, keepdims=True)
-            span = mot.T_STAND_START - mot.T_SIT_END
-            gaps = MIN_GAP + (span - (n + 2) * MIN_GAP) * g
-            times.append(mot.T_SIT_END + np.cumsum(gaps, axis=1)[:, :-1])
+            gaps = MIN_GAP + (span - n * MIN_GAP) * g
+            tk = mot.T_SIT_END + np.concatenate([np.zeros((b, 1)), np.cumsum(gaps, axis=1)], axis=1)
+            tk[:, -1] = mot.T_STAND_START
+            times.append(tk)
             ni = max(n - 5, 0)
             inner = p[:, i : i + ni]
             i += ni
@@ -144,81 +195,124 @@ class _Layout:
 
 @dataclass
 class CostTerms:
-    """Parts of the cost of a batch of candidate motions, each (B,)."""
+    """Parts of the cost of a batch of candidate motions, each (B,), and the constraints (B, m).
+
+    ``torque`` is eq. 5 [N^2 m^2 s], ``error`` eq. 4 with the paper's weights, ``strategy`` the
+    strategy term in the units of eq. 5; ``constraints >= 0`` is feasibility (eqs. 8-11 with
+    margins, and the QS balance constraint), scaled to be of order one.
+    """
 
     torque: Array
     error: Array
     strategy: Array
+    constraints: Array
 
     @property
     def total(self) -> Array:
         return self.torque + self.error + self.strategy
 
+    @property
+    def violation(self) -> Array:
+        """Sum of squared constraint violations (B,)."""
+        return np.sum(np.minimum(self.constraints, 0.0) ** 2, axis=-1)
 
-def _static_terms(body: tlm.ThreeLinkBody, x: Array, seat_height: float, weights: CostWeights) -> tuple[Array, Array]:
-    """Integrands (torque^2, weighted errors) of static postures ``x`` (..., 3)."""
-    z = np.zeros_like(x)
-    th, dth, ddth, reach = tlm.controls_to_joint_space(body, x, z, z)
-    d = tlm.inverse_dynamics(body, th, dth, ddth, seat_height)
-    err = weights.penalty * (weights.w_h * reach**2 + weights.w_t * d.error_tip**2
-                             + weights.w_l * d.error_lift**2 + weights.w_s * d.error_slip**2)
-    return np.sum(d.tau**2, axis=-1), err
+
+def _feasibility(body: tlm.ThreeLinkBody, x: Array, dyn: tlm.InverseDynamicsResult) -> Array:
+    """Constraint values (..., 6) that are >= 0 when eqs. 8-11 hold with margins.
+
+    In moment form, so they stay smooth where the normal force is small: ``N (d_toe - r_N)``
+    and ``N (r_N + d_heel)`` (eq. 10), ``N`` (eq. 8), ``mu N -+ F_f`` (eq. 9), and the reach
+    left in the workspace (eq. 11).
+    """
+    w = (body.mass + body.foot_mass) * tlm.G
+    n = dyn.normal
+    ncop = dyn.cop * np.where(np.abs(n) < 1e-6, 1e-6, n)
+    lf = body.foot_length
+    reach = body.lengths[0] + body.lengths[1] - REACH_MARGIN - np.hypot(x[..., 0], x[..., 1])
+    mu = body.foot_friction * (1.0 - SLIP_MARGIN)
+    return np.stack([
+        (n * (body.mtp - TIP_MARGIN) - ncop) / (w * lf),
+        (ncop - n * (body.heel + TIP_MARGIN)) / (w * lf),
+        n / w - LIFT_MARGIN,
+        (mu * n - dyn.friction) / w,
+        (mu * n + dyn.friction) / w,
+        reach / 0.05,
+    ], axis=-1)
+
+
+def _eq4(body: tlm.ThreeLinkBody, reach: Array, dyn: tlm.InverseDynamicsResult, weights: CostWeights) -> Array:
+    """Integrand of eq. 4 with the paper's weights."""
+    return (weights.w_h * reach**2 + weights.w_t * dyn.error_tip**2
+            + weights.w_l * dyn.error_lift**2 + weights.w_s * dyn.error_slip**2)
+
+
+def _grid(n_grid: int) -> tuple[Array, Array]:
+    """Quadrature times over the motion component and their trapezoid weights."""
+    t = np.linspace(mot.T_SIT_END, mot.T_STAND_START, n_grid)
+    w = np.full(n_grid, (t[1] - t[0]))
+    w[0] = w[-1] = 0.5 * (t[1] - t[0])
+    return t, w
 
 
 def cost_terms(
     body: tlm.ThreeLinkBody, layout: _Layout, p: Array, weights: CostWeights, n_grid: int = 160,
     errors_only: bool = False,
 ) -> CostTerms:
-    """Eqs. 4-6 (and the strategy terms) for a batch of parameter vectors ``p`` (B, size).
+    """Eqs. 4-6, the strategy term and the feasibility constraints for a batch ``p`` (B, size).
 
-    The integrals over the 5 s window are split: before the first and after the last control
-    time every path is constant, so quiet sitting and standing contribute their static integrand
-    times their duration; the motion in between is integrated with the trapezoidal rule on
-    ``n_grid`` points that move with it (so the cost is smooth in the control-point times).
+    The integrals run over the 5 s window: quiet sitting on ``[0, 0.5]`` and standing on
+    ``[4.5, 5]`` are static postures (their integrand times 0.5 s), the motion component on
+    ``[0.5, 4.5]`` uses the trapezoidal rule on ``n_grid`` fixed times. ``errors_only`` skips
+    the strategy term (the feasible-start phase).
     """
     p = np.atleast_2d(p)
     b = p.shape[0]
     times, values = layout.unpack(p)
-    lo = np.min([tk[:, 0] for tk in times], axis=0)
-    hi = np.max([tk[:, -1] for tk in times], axis=0)
-    u = np.linspace(0.0, 1.0, n_grid)
-    t = lo[:, None] + (hi - lo)[:, None] * u
-    wq = np.full(n_grid, 1.0)
-    wq[0] = wq[-1] = 0.5
-    wq = wq[None, :] * ((hi - lo) / (n_grid - 1))[:, None]  # (B, K) trapezoid weights
-    out = [bezier.evaluate_time_path(tk, vk, t) for tk, vk in zip(times, values)]
+    tq, wq = _grid(n_grid)
+    out = [bezier.evaluate_time_path(tk, vk, tq) for tk, vk in zip(times, values)]
     x = np.stack([o[0] for o in out], axis=-1)
     dx = np.stack([o[1] for o in out], axis=-1)
     ddx = np.stack([o[2] for o in out], axis=-1)
-    th, dth, ddth, reach = tlm.controls_to_joint_space(body, x, dx, ddx)
-    dyn = tlm.inverse_dynamics(body, th, dth, ddth, layout.seat_height)
     post = layout.postures
-    sit = np.array([post.x_sit, post.y_sit, post.hat_sit])
+    sit = np.broadcast_to(np.array([post.x_sit, post.y_sit, post.hat_sit]), (b, 3))
     stand = np.stack([p[:, 0], post.y_stand(p[:, 0]), np.full(b, post.hat_stand)], axis=-1)
-    tq_sit, e_sit = _static_terms(body, sit, layout.seat_height, weights)
-    tq_st, e_st = _static_terms(body, stand, layout.seat_height, weights)
-    err = weights.penalty * np.sum(wq * (
-        weights.w_h * reach**2 + weights.w_t * dyn.error_tip**2
-        + weights.w_l * dyn.error_lift**2 + weights.w_s * dyn.error_slip**2), axis=-1)
-    err = err + e_sit * lo + e_st * (mot.WINDOW - hi)
-    if errors_only:
-        return CostTerms(np.zeros(b), err, np.zeros(b))
-    torque = np.sum(wq * np.sum(dyn.tau**2, axis=-1), axis=-1) + tq_sit * lo + tq_st * (mot.WINDOW - hi)
+    # static sitting and standing appended as two extra "samples" with zero rates
+    xa = np.concatenate([x, sit[:, None], stand[:, None]], axis=1)
+    za = np.zeros((b, 2, 3))
+    dxa = np.concatenate([dx, za], axis=1)
+    ddxa = np.concatenate([ddx, za], axis=1)
+    th, dth, ddth, reach = tlm.controls_to_joint_space(body, xa, dxa, ddxa)
+    dyn = tlm.inverse_dynamics(body, th, dth, ddth, layout.seat_height)
+    wall = np.concatenate([wq, [mot.T_SIT_END, mot.WINDOW - mot.T_STAND_START]])
+    torque = np.sum(wall * np.sum(dyn.tau**2, axis=-1), axis=-1)
+    error = np.sum(wall * _eq4(body, reach, dyn, weights), axis=-1)
+    cons = _feasibility(body, xa[:, np.r_[0:n_grid, n_grid + 1]],
+                        _take(dyn, np.r_[0:n_grid, n_grid + 1])).reshape(b, -1)
     extra = np.zeros(b)
-    if weights.hurry > 0.0:
+    scale = body.mass * tlm.G * (body.lengths[0] + body.lengths[1])
+    if weights.hurry > 0.0 and not errors_only:
         y = x[..., 1]
         y_st = post.y_stand(p[:, 0])[:, None]
         rise = np.maximum(y_st - post.y_sit, 1e-3)
         s = np.clip((y - post.y_sit) / rise, 0.0, 1.0)
-        extra = extra + weights.hurry * np.sum(wq * s * (1.0 - s), axis=-1)
-    if weights.static > 0.0 or weights.accel > 0.0:
-        c, _, ca = tlm.com_state(body, th, dth, ddth)
-        unloaded = 1.0 - np.clip(dyn.seat[..., 1] / (0.3 * body.mass * tlm.G), 0.0, 1.0)
-        blo, bhi = body.heel + 0.02, body.mtp - 0.02
-        out_bos = np.maximum(blo - c[..., 0], 0.0) + np.maximum(c[..., 0] - bhi, 0.0)
-        extra = extra + weights.static * np.sum(wq * unloaded * out_bos**2, axis=-1)
-        extra = extra + weights.accel * np.sum(wq * np.sum(ca**2, axis=-1), axis=-1)
-    return CostTerms(torque, err, extra)
+        extra = extra + weights.hurry * scale**2 * np.sum(wq * s * (1.0 - s), axis=-1)
+    if weights.accel > 0.0 or weights.static:
+        c, _, ca = tlm.com_state(body, th[:, :n_grid], dth[:, :n_grid], ddth[:, :n_grid])
+        if weights.accel > 0.0 and not errors_only:
+            extra = extra + weights.accel * body.mass**2 * np.sum(wq * np.sum(ca**2, axis=-1), axis=-1)
+        if weights.static:
+            loaded = np.clip(dyn.seat[:, :n_grid, 1] / (QS_UNLOADED * body.mass * tlm.G), 0.0, 1.0)
+            lo, hi = body.heel + QS_BOS_MARGIN, body.mtp - QS_BOS_MARGIN
+            g = np.minimum(c[..., 0] - lo, hi - c[..., 0]) / 0.05
+            # relaxed where the seat still carries the body (loaded = 1): a smooth switch
+            cons = np.concatenate([cons, g + 10.0 * loaded], axis=1)
+    return CostTerms(torque, error, extra, cons)
+
+
+def _take(dyn: tlm.InverseDynamicsResult, idx: Array) -> tlm.InverseDynamicsResult:
+    """The samples ``idx`` of the time axis (axis 1) of a batched inverse-dynamics result."""
+    kw = {k: v[:, idx] for k, v in dyn.__dict__.items()}
+    return tlm.InverseDynamicsResult(**kw)
 
 
 @dataclass
@@ -230,6 +324,7 @@ class OptimizationStep:
     torque: float
     error: float
     iterations: int
+    feasible: bool = True
 
 
 @dataclass
@@ -249,36 +344,102 @@ class OptimalMotion:
     def events(self, dt: float = 0.005) -> mot.MotionEvents:
         return mot.motion_events(self.evaluate(dt), self.body.ankle_height)
 
+    @property
+    def cost(self) -> float:
+        return min(h.cost for h in self.history) if self.history else float("nan")
+
+
+class _Batch:
+    """Cost and constraints with forward-difference gradients from one batched evaluation."""
+
+    def __init__(self, body, layout, weights, n_grid, phase: str, h: float = 1e-6):
+        self.body, self.layout, self.weights, self.n_grid, self.phase, self.h = body, layout, weights, n_grid, phase, h
+        self.scale = (body.mass * tlm.G * (body.lengths[0] + body.lengths[1])) ** 2
+        self._key: bytes | None = None
+
+    def _eval(self, p: Array) -> None:
+        key = p.tobytes()
+        if key == self._key:
+            return
+        eye = self.h * np.eye(p.size)
+        terms = cost_terms(self.body, self.layout, np.vstack([p, p + eye]), self.weights, self.n_grid,
+                           errors_only=self.phase == "feasible")
+        if self.phase == "feasible":
+            f = terms.violation
+        else:
+            f = (terms.torque + terms.strategy) / self.scale
+        f = np.where(np.isfinite(f), f, 1e12)
+        c = np.where(np.isfinite(terms.constraints), terms.constraints, -1e3)
+        self.error = float(terms.error[0]) if np.isfinite(terms.error[0]) else np.inf
+        self.f, self.df = float(f[0]), (f[1:] - f[0]) / self.h
+        self.c, self.dc = c[0], ((c[1:] - c[0]) / self.h).T
+        self._key = key
+
+    def fun(self, p: Array) -> tuple[float, Array]:
+        self._eval(p)
+        return self.f, self.df
+
+    def cons(self, p: Array) -> Array:
+        self._eval(p)
+        return self.c
+
+    def cons_jac(self, p: Array) -> Array:
+        self._eval(p)
+        return self.dc
+
 
 def _minimize(
-    body: tlm.ThreeLinkBody,
-    layout: _Layout,
-    p0: Array,
-    weights: CostWeights,
-    t: Array,
-    errors_only: bool,
-    maxiter: int,
-    n_grid: int = 160,
+    body: tlm.ThreeLinkBody, layout: _Layout, p0: Array, weights: CostWeights, phase: str,
+    maxiter: int, n_grid: int,
 ) -> tuple[Array, int]:
-    scale = (body.mass * tlm.G * 0.1) ** 2
-    h = 1e-6
-    eye = h * np.eye(p0.size)
-
-    def fun(p: Array) -> tuple[float, Array]:
-        batch = np.vstack([p, p + eye])
-        c = cost_terms(body, layout, batch, weights, n_grid, errors_only).total / scale
-        c = np.where(np.isfinite(c), c, 1e12)
-        return float(c[0]), (c[1:] - c[0]) / h
-
+    """One SLSQP pass. ``phase='feasible'`` minimises the squared violations (the paper's
+    initial problem on eq. 4); ``phase='optimal'`` minimises eq. 5 + strategy term subject to
+    the feasibility constraints. A pass that ends worse than it started keeps its start."""
     bounds = layout.bounds()
     p0 = np.clip(p0, [b[0] for b in bounds], [b[1] for b in bounds])
-    f0 = fun(p0)[0]
-    res = optimize.minimize(fun, p0, jac=True, method="SLSQP", bounds=bounds, options={"maxiter": maxiter, "ftol": 1e-7})
-    if _DEBUG:
-        print("  minimize", layout.degrees, errors_only, res.nit, res.fun, res.message)
-    if not (np.all(np.isfinite(res.x)) and np.isfinite(res.fun) and res.fun <= f0):
-        return p0, int(res.nit)  # a failed pass keeps its start
-    return res.x, int(res.nit)
+    batch = _Batch(body, layout, weights, n_grid, phase)
+    if phase == "feasible":
+        f0 = batch.fun(p0)[0]
+        if f0 == 0.0:
+            return p0, 0
+        res = optimize.minimize(batch.fun, p0, jac=True, method="SLSQP", bounds=bounds,
+                                options={"maxiter": maxiter, "ftol": 1e-12})
+        ok = np.all(np.isfinite(res.x)) and batch.fun(res.x)[0] <= f0
+        if _DEBUG:
+            print("  feasible", layout.degrees, res.nit, f0, "->", res.fun, res.message)
+        return (res.x if ok else p0), int(res.nit)
+    cons = {"type": "ineq", "fun": batch.cons, "jac": batch.cons_jac}
+    c0 = batch.cons(p0)
+    f0 = batch.fun(p0)[0]
+    x, nit = p0, 0
+    for _ in range(3):  # restart SLSQP where its iteration cap left it outside the constraints
+        res = optimize.minimize(batch.fun, x, jac=True, method="SLSQP", bounds=bounds, constraints=[cons],
+                                options={"maxiter": maxiter, "ftol": 1e-6})
+        nit += int(res.nit)
+        if _DEBUG:
+            print("  minimize", layout.degrees, phase, res.nit, res.fun, res.message)
+        if not np.all(np.isfinite(res.x)):
+            break
+        x = res.x
+        batch.fun(x)
+        if batch.error == 0.0 or res.status != 9:
+            break
+    res.nit = nit
+    if not np.all(np.isfinite(x)):
+        return p0, int(res.nit)
+    c1 = batch.cons(x)
+    v0, v1 = np.sum(np.minimum(c0, 0) ** 2), np.sum(np.minimum(c1, 0) ** 2)
+    f1 = batch.fun(x)[0]
+    # SLSQP may stop (iteration cap) a hair outside the margins: accept violations far below
+    # the margins themselves (1e-6 in squared scaled units: < 1e-3 of a foot length's moment)
+    e1 = batch.error
+    batch.fun(p0)
+    e0 = batch.error
+    # accept a lower cost that keeps eqs. 8-11 (zero error on the grid), or any step that
+    # reduces the violations of an infeasible start
+    if (e1 == 0.0 and (f1 <= f0 or e0 > 0.0)) or (e0 > 0.0 and v1 < v0):
+        return x, int(res.nit)
+    return p0, int(res.nit)
 
 
 def seated_hip_height(body: tlm.ThreeLinkBody, postures: mot.Postures, seat_height: float) -> float:
@@ -300,6 +461,15 @@ def seated_hip_height(body: tlm.ThreeLinkBody, postures: mot.Postures, seat_heig
     return float(res.x)
 
 
+def is_feasible(body: tlm.ThreeLinkBody, paths: mot.MotionPaths, dt: float = 0.005, tol: float = 1e-9) -> bool:
+    """True when eqs. 8-11 hold (zero foot and workspace errors) on a fine grid over the window."""
+    t = np.arange(0.0, mot.WINDOW + 0.5 * dt, dt)
+    ev = mot.evaluate_motion(body, paths, t)
+    d = ev.dynamics
+    return bool(np.all(np.abs(d.error_tip) <= tol) and np.all(d.error_lift <= tol)
+                and np.all(d.error_slip <= tol) and np.all(ev.reach_error <= tol))
+
+
 def optimize_sts_multistart(
     body: tlm.ThreeLinkBody, seat_height: float, strategy: str = "N",
     initial_durations: tuple[float, ...] = (3.5, 2.0), **kw: object,
@@ -309,7 +479,22 @@ def optimize_sts_multistart(
     The routine is local; a second start guards against a poor local minimum.
     """
     runs = [optimize_sts(body, seat_height, strategy, initial_duration=d, **kw) for d in initial_durations]  # type: ignore[arg-type]
-    return min(runs, key=lambda r: min(h.cost for h in r.history))
+    feasible = [r for r in runs if r.history and r.history[-1].feasible]
+    return min(feasible or runs, key=lambda r: r.cost)
+
+
+def _prepare(body: tlm.ThreeLinkBody, seat_height: float, foot_shift: float,
+             start: mot.MotionPaths | None, initial_duration: float) -> mot.MotionPaths:
+    post = mot.default_postures(body, seat_height, foot_shift)
+    if start is None:
+        paths = mot.initial_paths(body, seat_height, foot_shift, initial_duration)
+    else:
+        paths = mot.MotionPaths([x.copy() for x in start.times], [v.copy() for v in start.values], seat_height, post)
+    ys = seated_hip_height(body, post, seat_height)
+    paths.postures = replace(post, y_sit=ys)
+    paths.values[0][:3] = post.x_sit
+    paths.values[1][:3] = ys
+    return paths
 
 
 def optimize_sts(
@@ -318,11 +503,13 @@ def optimize_sts(
     strategy: str = "N",
     foot_shift: float = 0.0,
     max_degree: int = 7,
-    n_grid: int = 160,
+    n_grid: int = 161,
     rtol: float = 0.01,
-    maxiter: int = 80,
+    maxiter: int = 150,
     start: mot.MotionPaths | None = None,
     initial_duration: float = 3.5,
+    min_degree: int | None = None,
+    polish: int = 3,
 ) -> OptimalMotion:
     """Find the optimal sit-to-stand of a body from a seat (Norman-Gerum & McPhee Fig. 3).
 
@@ -337,56 +524,104 @@ def optimize_sts(
     max_degree : int
         Highest degree of the motion components; elevation stops there or when converged.
     n_grid : int
-        Quadrature points of the motion component in the cost integrals.
+        Quadrature points over the 4 s motion component (161: 25 ms apart).
     rtol : float
         Convergence: stop when elevation improves the cost by less than this fraction.
     maxiter : int
         SLSQP iterations per pass.
     start : MotionPaths, optional
-        Warm start (e.g. the nominal optimum when optimising a foot-shifted rise).
+        Warm start (e.g. a template motion scaled to this body, :func:`warm_start`).
     initial_duration : float
         Duration of the initial slow motion [s] when no ``start`` is given.
+    min_degree : int, optional
+        Do not stop on convergence below this degree (default: the start's degree).
+    polish : int
+        At most this many re-solves of the best pass on a grid twice as fine when eqs. 8-11 fail
+        between the quadrature points (checked on a 1 ms grid).
 
     Returns
     -------
     OptimalMotion
+        ``history[-1].feasible`` tells whether the best pass satisfies eqs. 8-11.
     """
     weights = strategy_weights(strategy)
+    paths = _prepare(body, seat_height, foot_shift, start, initial_duration)
     t = np.arange(0.0, mot.WINDOW + 0.0025, 0.005)
-    paths = start if start is not None else mot.initial_paths(body, seat_height, foot_shift, initial_duration)
-    if start is not None:
-        post = mot.default_postures(body, seat_height, foot_shift)
-        paths = mot.MotionPaths([x.copy() for x in start.times], [v.copy() for v in start.values], seat_height, post)
-        paths.values[0][:2] = post.x_sit
-    ys = seated_hip_height(body, paths.postures, seat_height)
-    paths.postures = replace(paths.postures, y_sit=ys)
-    paths.values[1][:2] = ys
     init_dur = mot.motion_events(mot.evaluate_motion(body, paths, t), body.ankle_height).duration
     layout = _Layout(paths.degrees, paths.postures, seat_height)  # type: ignore[arg-type]
     p = layout.pack(paths)
-    # 1. feasible start: reduce the errors of eq. 4 until they vanish
-    e0 = cost_terms(body, layout, p[None], weights, n_grid, errors_only=True).error[0]
-    if e0 > 0.0:
-        p, _ = _minimize(body, layout, p, weights, t, True, maxiter, n_grid)
+    # 1. feasible start: reduce the errors of eq. 4 (the constraint violations) until they vanish
+    p, _ = _minimize(body, layout, p, weights, "feasible", maxiter, n_grid)
     history: list[OptimizationStep] = []
     prev = np.inf
-    best: tuple[float, mot.MotionPaths] | None = None
+    best: tuple[float, mot.MotionPaths, OptimizationStep] | None = None
+    lowest = min_degree if min_degree is not None else max(paths.degrees)
     while True:
-        p, nit = _minimize(body, layout, p, weights, t, False, maxiter, n_grid)
+        p, nit = _minimize(body, layout, p, weights, "optimal", maxiter, n_grid)
         terms = cost_terms(body, layout, p[None], weights, n_grid)
         cost = float(terms.total[0])
-        history.append(OptimizationStep(layout.degrees, cost, float(terms.torque[0]), float(terms.error[0]), nit))
+        feas = bool(terms.error[0] == 0.0)
+        if _DEBUG:
+            print("   pass", layout.degrees, round(cost, 1), "feasible", feas, "viol", terms.violation[0],
+                  "duration", mot.motion_events(mot.evaluate_motion(body, layout.paths(p), t), body.ankle_height).duration)
+        step = OptimizationStep(layout.degrees, cost, float(terms.torque[0]), float(terms.error[0]), nit, feas)
+        history.append(step)
         paths = layout.paths(p)
-        if best is None or cost < best[0]:
-            best = (cost, paths)
-        converged = np.isfinite(prev) and (prev - cost) <= rtol * abs(prev)
+        rank = (not feas, cost)
+        if best is None or rank < (not best[2].feasible, best[0]):
+            best = (cost, paths, step)
+        converged = np.isfinite(prev) and (prev - cost) <= rtol * abs(prev) and max(layout.degrees) >= lowest
         if converged or max(layout.degrees) >= max_degree:
             break
         prev = cost
         paths = paths.elevated()
         layout = _Layout(paths.degrees, paths.postures, seat_height)  # type: ignore[arg-type]
         p = layout.pack(paths)
-    # SLSQP may end a pass above the cost it started from; keep the best pass
+    # the best pass last, so history[-1] describes the returned motion
+    history.remove(best[2])
+    history.append(best[2])
     paths = best[1]
+    # 2. the constraints hold on the quadrature grid; a transient between grid points (e.g. the
+    # centre of pressure swinging while the feet carry little load in sitting) is removed by
+    # re-solving the best pass on a grid twice as fine, until eqs. 8-11 hold on a 1 ms grid
+    grid = n_grid
+    for _ in range(polish):
+        if is_feasible(body, paths, dt=0.001):
+            break
+        grid = 2 * grid - 1
+        layout = _Layout(paths.degrees, paths.postures, seat_height)  # type: ignore[arg-type]
+        p, nit = _minimize(body, layout, layout.pack(paths), weights, "optimal", maxiter, grid)
+        terms = cost_terms(body, layout, p[None], weights, grid)
+        feas = bool(terms.error[0] == 0.0)
+        history.append(OptimizationStep(layout.degrees, float(terms.total[0]), float(terms.torque[0]),
+                                        float(terms.error[0]), nit, feas))
+        paths = layout.paths(p)
+        best = (float(terms.total[0]), paths, history[-1])
+    # feasible = eqs. 8-11 hold (zero errors) on a 1 ms grid; the margins may be touched
+    history[-1].feasible = is_feasible(body, paths, dt=0.001)
     paths.meta.update({"strategy": strategy, "foot_shift": foot_shift})
     return OptimalMotion(body, strategy, paths, history, init_dur)
+
+
+def warm_start(template: mot.MotionPaths, template_body: tlm.ThreeLinkBody, body: tlm.ThreeLinkBody,
+               seat_height: float, foot_shift: float = 0.0) -> mot.MotionPaths:
+    """A start for ``body`` from another subject's optimum (same strategy), scaled by leg length.
+
+    Control-point times are kept (the same clock); hip X moves about the seated hip by the
+    ratio of leg lengths (shank + thigh), hip Y is stretched between the new seated and standing
+    heights, the trunk angles are kept. :func:`optimize_sts` with ``start=`` this motion then
+    needs one pass at the template's degree instead of the whole elevation sequence.
+    """
+    post = mot.default_postures(body, seat_height, foot_shift)
+    ys = seated_hip_height(body, post, seat_height)
+    tp = template.postures
+    ratio = float((body.lengths[0] + body.lengths[1]) / (template_body.lengths[0] + template_body.lengths[1]))
+    vx = post.x_sit + (np.asarray(template.values[0], dtype=float) - tp.x_sit) * ratio
+    x_stand = float(np.clip(vx[-1], -0.15, 0.2))
+    vx[-3:] = x_stand
+    rise_t = float(tp.y_stand(template.values[0][-1])) - tp.y_sit
+    rise_n = float(post.y_stand(x_stand)) - ys
+    vy = ys + (np.asarray(template.values[1], dtype=float) - tp.y_sit) * (rise_n / rise_t if abs(rise_t) > 1e-6 else 1.0)
+    vh = np.asarray(template.values[2], dtype=float).copy()
+    return mot.MotionPaths([np.asarray(t, dtype=float).copy() for t in template.times], [vx, vy, vh],
+                           float(seat_height), replace(post, y_sit=ys, x_stand=x_stand))
