@@ -13,7 +13,7 @@ import numpy as np
 
 from sts_monitor.errors import CommandError
 
-CACHE_VERSION = "nominal-v5"  # bump whenever the optimiser or the model changes
+CACHE_VERSION = "nominal-v6"  # bump whenever the optimiser or the model changes
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -46,7 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seat-study", type=Path, default=None,
                    help="folder: optimise the natural rise of a 1.65 m, 60 kg female from 42/46/51 cm seats "
                         "(Norman-Gerum & McPhee; two starts, 3.5 s and 2 s) and write seat_study.json/.md and "
-                        "joint_angles.png; no bag needed")
+                        "seat_study_joint_angles.png; no bag needed")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
@@ -134,7 +134,7 @@ def seat_study(out: Path, max_degree: int, quiet: bool) -> list[dict]:
         pm = r["peak_moments_nm"]
         lines.append("| " + " | ".join(str(r[k]) for k in keys) + f" | {pm['ankle_pf']}/{pm['knee_ext']}/{pm['hip_ext']} |")
     (out / "seat_study.md").write_text("\n".join(lines) + "\n")
-    ps.plot_joint_angles(body, res, out / "joint_angles.png")
+    ps.plot_joint_angles(body, res, out / "seat_study_joint_angles.png")
     print("\n".join(lines))
     return rows
 
