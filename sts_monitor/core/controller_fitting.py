@@ -91,7 +91,7 @@ def fit_fffb(trials: Sequence[NormalisedTrial], mass: float) -> FeedForwardFeedb
     nk = N_STEPS + 1
     K = np.empty((nk, 2, 4))
     b = np.empty((nk, 2))
-    good = np.array([_well_determined(X, V, j) for j in range(nk)])
+    good = well_determined_knots(X, V)
     if not good.any():
         _design(X, V, int(np.argmin(V.sum(axis=0))), 5)  # raises with the knot and its count
         raise ControllerError("no knot has training states of rank 5")
@@ -167,8 +167,8 @@ def solve_convex_qp(
         L = np.linalg.cholesky(H)
     except np.linalg.LinAlgError as exc:
         raise ControllerError(f"QP Hessian of shape {H.shape} is not positive definite") from exc
-    Linv_g = solve_triangular(L, g, lower=True)
-    CLt = solve_triangular(L, C.T, lower=True).T  # C L^-T, (m, n)
+    Linv_g = solve_triangular(L, g, lower=True, check_finite=False)
+    CLt = solve_triangular(L, C.T, lower=True, check_finite=False).T  # C L^-T, (m, n)
     G = -CLt
     h = -(d + CLt @ Linv_g)
     scale = max(1.0, float(np.abs(h).max(initial=0.0)))
@@ -184,7 +184,7 @@ def solve_convex_qp(
     if abs(r[n]) < 1e-14:
         raise ControllerError("input-bounds QP is infeasible")
     w = -r[:n] / r[n] * scale
-    return solve_triangular(L.T, w - Linv_g, lower=False)
+    return solve_triangular(L.T, w - Linv_g, lower=False, check_finite=False)
 
 
 #: Ridge weight (in per-knot standardised state units, per training sample) that pulls the slopes
@@ -244,6 +244,95 @@ def _well_determined(X: FloatArray, V: NDArray[np.bool_], j: int) -> bool:
     return bool(np.linalg.matrix_rank(a) == 5)
 
 
+def well_determined_knots(X: FloatArray, V: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """:func:`_well_determined` for every knot at once: >= 5 valid samples and ``[x, 1]`` of rank 5.
+
+    Invalid samples enter as zero rows, which change neither the singular values nor the rank;
+    the rank tolerance is numpy's for the selected rows (``s_max * max(n_valid, 5) * eps``).
+    """
+    n_valid = V.sum(axis=0)  # (K,)
+    a = np.concatenate([X, np.ones(X.shape[:2] + (1,))], axis=2) * V[:, :, None]  # (N, K, 5)
+    a = np.where(np.isfinite(a), a, 0.0)
+    sv = np.linalg.svd(np.transpose(a, (1, 0, 2)), compute_uv=False)  # (K, min(N, 5))
+    if sv.shape[1] < 5:
+        return np.zeros(X.shape[1], dtype=bool)
+    tol = sv[:, 0] * np.maximum(n_valid, 5) * np.finfo(np.float64).eps
+    return (n_valid >= 5) & ((sv > tol[:, None]).sum(axis=1) == 5)
+
+
+def _input_bounds_batch(X: FloatArray, U: FloatArray, V: NDArray[np.bool_]
+                        ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`_input_bounds_axis` (no ridge) for many knots and both axes at once.
+
+    ``X (N, J, 4)``, ``U (N, J, 2)``, ``V (N, J)``. The QPs are formed and transformed to their
+    least-distance duals for all knots together (invalid samples as zero rows, which add
+    nothing to the objective); only the NNLS runs knot by knot, on the valid samples'
+    constraints, so each QP is the one :func:`solve_convex_qp` solves, up to rounding.
+    Returns ``K (J, 2, 4)``, ``b_lb (J, 2)``, ``b_ub (J, 2)``.
+    """
+    N, J, _ = X.shape
+    Vf = V.astype(np.float64)
+    n = Vf.sum(axis=0)  # (J,)
+    Xz = np.where(V[:, :, None], X, 0.0)
+    mu = Xz.sum(axis=0) / n[:, None]  # (J, 4)
+    sd = np.sqrt((((Xz - mu[None]) * Vf[:, :, None]) ** 2).sum(axis=0) / n[:, None])
+    sd = np.where(sd > 1e-12 * np.maximum(1.0, np.abs(mu).max(axis=1, keepdims=True)), sd, 1.0)
+    S = (Xz - mu[None]) / sd[None] * Vf[:, :, None]  # (N, J, 4), zero rows where invalid
+    Uz = np.where(V[:, :, None], U, 0.0)
+    uc = Uz.sum(axis=0) / n[:, None]  # (J, 2)
+    us = np.where(V[:, :, None], np.abs(Uz - uc[None]), 0.0).max(axis=0)
+    us = np.maximum(us, 1e-12 * np.maximum(1.0, np.abs(uc)))
+    Vn = (Uz - uc[None]) / us[None] * Vf[:, :, None]  # (N, J, 2)
+    one = Vf[:, :, None]
+    zero = np.zeros_like(one)
+    A = np.concatenate([S, one, zero], axis=2)  # lower-plane rows (N, J, 6)
+    Cu = np.concatenate([S, zero, one], axis=2)  # upper-plane rows
+    A, Cu = np.transpose(A, (1, 0, 2)), np.transpose(Cu, (1, 0, 2))  # (J, N, 6)
+    H = 2.0 * (np.einsum("jni,jnk->jik", A, A) + np.einsum("jni,jnk->jik", Cu, Cu))  # (J, 6, 6)
+    try:
+        L = np.linalg.cholesky(H)
+    except np.linalg.LinAlgError as exc:
+        raise ControllerError("an input-bounds QP Hessian is not positive definite") from exc
+    Linv = np.linalg.inv(L)  # (J, 6, 6), lower triangular
+    Cm = np.concatenate([A, -Cu], axis=1)  # (J, 2N, 6): C z <= d
+    CLt = Cm @ np.transpose(Linv, (0, 2, 1))  # C L^-T
+    K = np.empty((J, 2, 4))
+    b_lb = np.empty((J, 2))
+    b_ub = np.empty((J, 2))
+    for ax in range(2):
+        v = np.transpose(Vn[:, :, ax])  # (J, N)
+        g = -2.0 * (np.einsum("jni,jn->ji", A, v) + np.einsum("jni,jn->ji", Cu, v))
+        d = np.concatenate([v, -v], axis=1)  # (J, 2N)
+        Linv_g = np.einsum("jik,jk->ji", Linv, g)
+        h = -(d + np.einsum("jmi,ji->jm", CLt, Linv_g))
+        w = np.empty((J, 6))
+        for j in range(J):
+            keep = np.concatenate([V[:, j], V[:, j]])
+            Gj = -CLt[j][keep]
+            hj = h[j][keep]
+            scale = max(1.0, float(np.abs(hj).max(initial=0.0)))
+            E = np.concatenate([Gj.T, (hj / scale)[None, :]], axis=0)
+            f = np.zeros(7)
+            f[6] = 1.0
+            cap = 50 * (int(keep.sum()) + 6)
+            try:
+                lam, _ = nnls(E, f, maxiter=cap)
+            except RuntimeError as exc:
+                raise ControllerError(f"input-bounds QP (NNLS dual, {int(keep.sum())} constraints) did not "
+                                      f"converge in {cap} iterations") from exc
+            r = E @ lam - f
+            if abs(r[6]) < 1e-14:
+                raise ControllerError("input-bounds QP is infeasible")
+            w[j] = -r[:6] / r[6] * scale
+        z = np.einsum("jki,jk->ji", Linv, w - Linv_g)  # L^-T (w - L^-1 g)
+        k = z[:, :4] * us[:, ax, None] / sd
+        r = U[:, :, ax] - np.einsum("nji,ji->nj", np.where(V[:, :, None], X, 0.0), k)
+        K[:, ax] = k
+        b_lb[:, ax] = np.where(V, r, np.inf).min(axis=0)
+        b_ub[:, ax] = np.where(V, r, -np.inf).max(axis=0)
+    return K, b_lb, b_ub
+
+
 def fit_input_bounds(trials: Sequence[NormalisedTrial], mass: float) -> InputBoundsController:
     """Input Bounds controller (Definition 2.2) by the exact constrained least squares per knot.
 
@@ -264,16 +353,13 @@ def fit_input_bounds(trials: Sequence[NormalisedTrial], mass: float) -> InputBou
     K = np.empty((nk, 2, 4))
     b_lb = np.empty((nk, 2))
     b_ub = np.empty((nk, 2))
-    good = np.array([_well_determined(X, V, j) for j in range(nk)])
+    good = well_determined_knots(X, V)
     if not good.any():
         _design(X, V, int(np.argmin(V.sum(axis=0))), 5)  # raises with the knot and its count
         raise ControllerError("no knot has training states of rank 5")
-    for j in np.flatnonzero(good):
-        sel = V[:, j]
-        for ax in range(2):
-            k, lo, hi = _input_bounds_axis(X[sel, j], U[sel, j, ax])
-            K[j, ax], b_lb[j, ax], b_ub[j, ax] = k, lo, hi
-    good_idx = np.flatnonzero(good)
+    gi = np.flatnonzero(good)
+    K[gi], b_lb[gi], b_ub[gi] = _input_bounds_batch(X[:, gi], U[:, gi], V[:, gi])
+    good_idx = gi
     for j in np.flatnonzero(~good):
         sel = V[:, j]
         if not sel.any():

@@ -18,7 +18,12 @@ import pytest
 from scipy.optimize import minimize, nnls
 
 from sts_monitor.core.basin_errors import ControllerError
-from sts_monitor.core.controller_fitting import _input_bounds_axis, fit_input_bounds, solve_convex_qp
+from sts_monitor.core.controller_fitting import (
+    _input_bounds_axis,
+    _input_bounds_batch,
+    fit_input_bounds,
+    solve_convex_qp,
+)
 from sts_monitor.core.tipm import KNOTS, NormalisedTrial
 
 from synthetic import MASS, linear_policy_trials, smooth_gains
@@ -204,3 +209,19 @@ def test_a_knot_with_no_valid_sample_is_refused_by_name():
         t.valid[42] = False
     with pytest.raises(ControllerError, match="knot 42 .* 0 valid training samples"):
         fit_input_bounds(trials, MASS)
+
+
+def test_batched_knots_equal_the_per_knot_qp():
+    # the fit forms all well-determined knots' QPs at once; each must be the per-knot QP's optimum
+    f = _fixture()
+    X, U, V = f["a_states"], f["a_inputs"], f["a_valid"]
+    K, lo, hi = _input_bounds_batch(X, U, V)
+    for col in range(X.shape[1]):
+        sel = V[:, col]
+        for ax in range(2):
+            x, u = X[sel, col], U[sel, col, ax]
+            k1, lo1, hi1 = _input_bounds_axis(x, u)
+            np.testing.assert_allclose(K[col, ax], k1, rtol=1e-7, atol=1e-9 * np.abs(k1).max())
+            _assert_kkt(x, u, K[col, ax], lo[col, ax], hi[col, ax])
+            assert _objective(x, u, K[col, ax], lo[col, ax], hi[col, ax]) <= \
+                _objective(x, u, k1, lo1, hi1) * (1 + 1e-9) + 1e-12
