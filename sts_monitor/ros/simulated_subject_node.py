@@ -238,12 +238,11 @@ class SimulatedSubject(Node):
             del self.cable_buf[:2000], self.cable_stamps[:2000]
 
     def _start(self, cue_id: str, strategy: str, t0_wall: float) -> None:
-        mean, sd = sp.TABLE1_TRIAL_TIME[strategy]
-        cv = sd / mean
-        duration = float(mean * np.exp(self.rng.normal(0.0, math.sqrt(math.log1p(cv * cv)))))
-        duration = float(np.clip(duration, 0.6 * mean, 1.6 * mean))
-        ev = self.events[strategy]
-        spec = self._spec(strategy, cue_id, scale=duration / ev.duration, pre=0.3)
+        # the synthesiser's trial-to-trial tempo about the subject's own optimised motion
+        # (session_plan.TEMPO_SIGMA / TEMPO_RANGE): much faster rises exceed the subject's strength
+        sigma = sp.TEMPO_SIGMA[strategy]
+        tempo = float(np.clip(np.exp(self.rng.normal(-0.5 * sigma * sigma, sigma)), *sp.TEMPO_RANGE))
+        spec = self._spec(strategy, cue_id, scale=tempo, pre=0.3)
         self.trial = self.stepper.start(cue_id, strategy, spec, t0_wall)
         self.n_trials += 1
         self.get_logger().info(f"trial {self.n_trials} ({cue_id}): {strategy}, T = {spec.true_duration:.2f} s")
