@@ -6,14 +6,21 @@ Topology (each box a separate process, all on this machine, own ROS domain, loca
     publisher --/sts/markers--> [relay1]        --/sts/com--> [relay2]          --/sts/balance_state--> subscriber
 
 The relays are bare rclpy nodes with the same topics, message types and QoS that copy the header
-and publish (no science). The publisher sends MarkerSets of synthetic sit-to-stand trials at
+and publish (no science), on rclpy's default SingleThreadedExecutor: the "bare rclpy relay chain"
+of the goal. Our two nodes run on rclpy's C++ EventsExecutor and take/publish raw CDR bytes
+(sts_monitor.ros.cdr); ``--events-relay`` also runs the relays on the EventsExecutor, the floor of
+this topology with our executor (reported as ``relay_events_*``). ``STS_MONITOR_EXECUTOR=single``
+in the environment puts our nodes back on the SingleThreadedExecutor for comparison. Each relay2
+also writes its own callback time (deserialise → message built) into BalanceState.processing_latency,
+as our monitor does (callback start → message built), so ``latency_field_*`` compares like with like. The publisher sends MarkerSets of synthetic sit-to-stand trials at
 480 Hz, stamped with the wall clock just before publishing; the subscriber takes receive time minus
 stamp (end to end). Inside balance_monitor, "message received → BalanceState published" comes from
 its /diagnostics (raw bytes taken → publish returned, over the whole run). CPU seconds per message
 are the two middle processes' user+system time over the publishing window (/proc), per message.
 Modes run interleaved (relay, ours, relay, ours, ...) to share the machine's drift.
 
-Usage: ``.venv/bin/python bench/live_latency.py [--messages 4800] [--repeats 2]``; the last line is JSON.
+Usage: ``.venv/bin/python bench/live_latency.py [--messages 4800] [--repeats 2] [--events-relay]``; the last
+line is JSON.
 """
 
 from __future__ import annotations
@@ -78,9 +85,11 @@ def role_relay(which: str, executor: str = "single") -> None:
         pub = node.create_publisher(BalanceState, "/sts/balance_state", _qos_sensor())
 
         def cb(data: bytes) -> None:
+            t0 = time.perf_counter_ns()
             m = deserialize_message(data, ComState)
             out = BalanceState()
             out.header = m.header
+            out.processing_latency = (time.perf_counter_ns() - t0) * 1e-9  # the floor of "inside"
             pub.publish(out)
 
         node.create_subscription(ComState, "/sts/com", cb, _qos_sensor(), raw=True)
@@ -245,13 +254,13 @@ def run_mode(mode: str, n: int, env: dict[str, str], profile: Path, work: Path, 
     res = {"mode": mode, "published": pub_out["published"], "publish_rate_hz": pub_out["rate_hz"],
            "received": sub_out["received"], "e2e_p50_ms": sub_out["e2e_p50_ms"], "e2e_p99_ms": sub_out["e2e_p99_ms"],
            "cpu_s_per_msg": cpu / max(1, pub_out["published"]), "cpu_s": cpu}
+    res.update({"latency_field_p50_ms": sub_out["proc_field_p50_ms"],
+                "latency_field_p99_ms": sub_out["proc_field_p99_ms"]})
     if mode == "ours":
         d = sub_out["diag"]
         res.update({"internal_p50_ms": float(d.get("latency_p50_ms", "nan")),
                     "internal_p99_ms": float(d.get("latency_p99_ms", "nan")),
-                    "internal_max_ms": float(d.get("latency_max_ms", "nan")),
-                    "latency_field_p50_ms": sub_out["proc_field_p50_ms"],
-                    "latency_field_p99_ms": sub_out["proc_field_p99_ms"]})
+                    "internal_max_ms": float(d.get("latency_max_ms", "nan"))})
     return res
 
 
@@ -337,7 +346,8 @@ def main() -> None:
             runs.append(res)
             print(f"run {r + 1} {mode:12}: recv {res['received']}/{res['published']} at {res['publish_rate_hz']:.1f} Hz, "
                   f"e2e p50 {res['e2e_p50_ms']:.3f} ms p99 {res['e2e_p99_ms']:.3f} ms, "
-                  f"CPU {1e6 * res['cpu_s_per_msg']:.0f} us/msg"
+                  f"CPU {1e6 * res['cpu_s_per_msg']:.0f} us/msg, callback (BalanceState.processing_latency) "
+                  f"p50 {res['latency_field_p50_ms']:.3f} p99 {res['latency_field_p99_ms']:.3f} ms"
                   + (f", inside monitor p50 {res['internal_p50_ms']:.3f} ms p99 {res['internal_p99_ms']:.3f} ms"
                      if mode == "ours" else ""), flush=True)
 
@@ -349,12 +359,18 @@ def main() -> None:
            "e2e_p50_ms": med("ours", "e2e_p50_ms"), "e2e_p99_ms": med("ours", "e2e_p99_ms"),
            "relay_e2e_p50_ms": med("relay", "e2e_p50_ms"), "relay_e2e_p99_ms": med("relay", "e2e_p99_ms"),
            "cpu_us_per_msg": 1e6 * med("ours", "cpu_s_per_msg"), "relay_cpu_us_per_msg": 1e6 * med("relay", "cpu_s_per_msg"),
+           "latency_field_p50_ms": med("ours", "latency_field_p50_ms"),
+           "latency_field_p99_ms": med("ours", "latency_field_p99_ms"),
+           "relay_latency_field_p50_ms": med("relay", "latency_field_p50_ms"),
+           "relay_latency_field_p99_ms": med("relay", "latency_field_p99_ms"),
            "received_fraction": med("ours", "received") / args.messages,
            "relay_received_fraction": med("relay", "received") / args.messages}
     if args.events_relay:
         out.update({"relay_events_e2e_p50_ms": med("relay_events", "e2e_p50_ms"),
                     "relay_events_e2e_p99_ms": med("relay_events", "e2e_p99_ms"),
-                    "relay_events_cpu_us_per_msg": 1e6 * med("relay_events", "cpu_s_per_msg")})
+                    "relay_events_cpu_us_per_msg": 1e6 * med("relay_events", "cpu_s_per_msg"),
+                    "relay_events_latency_field_p50_ms": med("relay_events", "latency_field_p50_ms"),
+                    "relay_events_latency_field_p99_ms": med("relay_events", "latency_field_p99_ms")})
     out["node_executor"] = os.environ.get("STS_MONITOR_EXECUTOR", "events")
     out.update(ip)
     out["load_average_1min"] = [round(load0, 2), round(os.getloadavg()[0], 2)]

@@ -21,6 +21,10 @@ balance_monitor:
       sit_velocity: 0.02      # sit: v_x and v_y both below -this [m/s] ...
       sit_samples: 12         # ... for this many consecutive samples
       sit_drop: 0.03          # ... with the CoM this far below its highest point since onset [m]
+      sit_return_fraction: 0.6  # once STANDING: a sit needs the CoM descending and back this share of
+                              # the way from its highest point to the seated height ...
+      sit_standing_window: 1.5  # ... within this long after STANDING; later it is the trial's end [s]
+      onset_min_velocity: 0.01  # onset also needs v_x risen to this over the onset run [m/s]
     risk:
       caution_margin: 0.15    # CAUTION when 1 - beta < this
       hysteresis: 0.05        # a milder level needs the margin to clear its threshold by this

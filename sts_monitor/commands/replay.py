@@ -260,17 +260,19 @@ def run(args: argparse.Namespace) -> int:
     print(f"replay: {len(res.states)} states, {len(res.alerts)} alerts, {len(res.events)} events in "
           f"{res.elapsed_s:.2f} s ({rate:.0f} samples/s) -> {args.out}")
     if args.evaluate:
-        scores = {}
+        scores, per_trial = {}, {}
         for st in sorted(prof.strategies):
             acc = evaluate_session(args.bag, prof, res, st, params["controller"], float(com_params["lag_s"]))
             if acc["n_trials"]:
                 scores[st] = {k: v for k, v in acc.items() if k != "trials"}
+                per_trial[st] = acc["trials"]
                 print(f"accuracy, strategy {st}:")
                 for k, v in scores[st].items():
                     print(f"  {k}: {v}")
         summary["accuracy"] = scores
-    if args.summary:
-        Path(args.summary).write_text(json.dumps(summary, indent=2, default=str))
+    if args.summary:  # the file also has the per-trial rows of the evaluation
+        full = dict(summary, accuracy_trials=per_trial) if args.evaluate else summary
+        Path(args.summary).write_text(json.dumps(full, indent=2, default=str))
     print(json.dumps(summary, default=str))
     return 0
 
@@ -397,6 +399,17 @@ def evaluate_session(bag: Path | str, profile: Any, res: ReplayResult, strategy:
         else:
             row["online_fail"] = bool(preds)
             row["false_alarms"] = len(preds)
+        # -- the monitor's own detections: outcome (first STEP/SIT event) and onset --
+        evs = [e for e in res.events if tr.start_ns <= e.stamp_ns <= tr.end_ns]
+        fails = [e for e in evs if e.kind in (3, 4)]
+        row["detected"] = "success" if not fails else ("step" if fails[0].kind == 3 else "sit")
+        if fails:
+            row["detected_at_s"] = (fails[0].stamp_ns - tr.start_ns) * 1e-9
+        onsets = [e for e in evs if e.kind == 0]
+        row["onsets"] = len(onsets)
+        det0 = tr.detail if isinstance(tr.detail, dict) else {}
+        if onsets and det0.get("true_start_s") is not None:
+            row["onset_error_s"] = (onsets[0].stamp_ns - tr.start_ns) * 1e-9 - float(det0["true_start_s"])
         # -- offline Appendix B --
         try:
             com, valid, _ = com_from_markers(tr.marker_t, tr.markers, tr.visible, table)
@@ -435,6 +448,12 @@ def evaluate_session(bag: Path | str, profile: Any, res: ReplayResult, strategy:
                         errs_gt[b] = abs(res.states[j].duration_estimate - T_true) / T_true
                 row["T_hat_rel_error_truth"] = errs_gt
                 row["offline_T_rel_error_truth"] = abs(T - T_true) / T_true
+                if t_pert is not None:  # T_hat (frozen at the pull) and the %STS the monitor gave the pull
+                    t_p_ns = tr.start_ns + int(round(t_pert * 1e9)) + lag_ns
+                    j = int(np.searchsorted(st_ns[i0:i1], t_p_ns)) + i0
+                    if j < i1 and math.isfinite(res.states[j].duration_estimate):
+                        row["T_hat_ratio_at_pull"] = res.states[j].duration_estimate / T_true
+                        row["pull_percent_error"] = res.states[j].percent_sts - (t_pert - float(ev["onset"])) / T_true
             row["online_onset_found"] = any(s.phase == 1 for s in res.states[i0:i1])
         except StsMonitorError as exc:
             row["offline_error"] = str(exc)
@@ -450,7 +469,24 @@ def evaluate_session(bag: Path | str, profile: Any, res: ReplayResult, strategy:
              for b in bins}
     t_err_gt = {f"{int(100 * b)}%": _pct([r["T_hat_rel_error_truth"][b] for r in rows
                                           if b in r.get("T_hat_rel_error_truth", {})], 50) for b in bins}
+    agree = [r["detected"] == r["outcome"] for r in rows]
+    oe = [r["onset_error_s"] for r in rows if "onset_error_s" in r]
+    ratio = [r["T_hat_ratio_at_pull"] for r in rows if "T_hat_ratio_at_pull" in r]
+    pe = [r["pull_percent_error"] for r in rows if "pull_percent_error" in r]
+    detections = {
+        "detected_outcome_agreement": (sum(agree) / len(agree)) if agree else None,
+        "successes_reported_sit": sum(r["detected"] == "sit" for r in succ),
+        "successes_reported_step": sum(r["detected"] == "step" for r in succ),
+        "failures_detected_as_labelled": sum(r["detected"] == r["outcome"] for r in fail),
+        "onset_error_median_s": _pct(oe, 50), "onset_error_abs_p90_s": _pct([abs(x) for x in oe], 90),
+        "onsets_early_by_0.2s_or_more": sum(x <= -0.2 for x in oe),
+        "trials_with_more_than_one_onset": sum(r["onsets"] > 1 for r in rows),
+        "trials_without_onset": sum(r["onsets"] == 0 for r in rows),
+        "T_hat_over_true_at_pull_median": _pct(ratio, 50), "T_hat_over_true_at_pull_p10_p90": [_pct(ratio, 10), _pct(ratio, 90)],
+        "pull_percent_sts_error_median": _pct(pe, 50), "pull_percent_sts_abs_error_median": _pct([abs(x) for x in pe], 50),
+    }
     return {
+        **detections,
         "strategy": strategy, "trials": rows, "n_trials": len(rows), "n_success": len(succ), "n_failures": len(fail),
         "online_success_kept_inside": (sum(not r["online_fail"] for r in succ) / len(succ)) if succ else None,
         "online_failures_caught": (len(caught) / len(fail)) if fail else None,

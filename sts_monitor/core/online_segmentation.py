@@ -8,8 +8,17 @@ not known yet, so this module aligns at the *onset* instead and matches the grow
 
 * onset: the horizontal CoM acceleration first exceeds ``onset_fraction`` (0.2) of the subject's
   nominal peak ``peak_ax`` (Appendix B, step 2(d)) and stays above it for ``onset_samples``
-  samples (a debounce against sensor noise); the onset time is the crossing, interpolated between
-  the two samples around it;
+  samples, and the forward velocity has risen over that run to at least ``onset_min_velocity``
+  (a debounce against sensor noise and marker-gap artefacts: the causal fit's acceleration and
+  velocity at the window centre have uncorrelated noise, so a noise excursion rarely satisfies both,
+  while a real rise does within a few samples). The run must stay above the higher of the
+  threshold and ``onset_noise_k`` (4) times the a_x noise measured while the subject sits
+  (exponentially weighted over 2 s, each update winsorised at 3 σ so a marker-gap artefact does not
+  inflate it; never above half the nominal peak, so a normal rise always confirms): with noisy markers or a low nominal peak (a Momentum-Transfer
+  template of 0.34 m/s² puts the threshold at 0.07 m/s², about twice the causal filter's a_x noise
+  with 1.5 mm markers) the 20 % level alone is crossed by noise. The onset time is still where a_x
+  crossed the nominal threshold, found by going back from the confirming run and interpolated
+  between the two samples around it, so the debounce delays the confirmation, not the onset;
 * the matched signal is, by default, the horizontal CoM *velocity* (scaled by ``T_nom/T``), not the
   acceleration of Appendix B step 3: the causal filter smooths the acceleration differently from
   the offline 2 Hz zero-phase filter the template was made with, and the amplitude term
@@ -26,10 +35,14 @@ not known yet, so this module aligns at the *onset* instead and matches the grow
 * ``T̂`` freezes at the perturbation onset (the value it had at the last sample before the pull),
   which is the online version of "only minimise the pre-perturbation RMSE";
 * seat-off (seat force below a threshold, or else the first maximum of the forward CoM velocity),
-  standing (height above 99 % of the template's peak height), step (toe marker more than
-  0.0762 m from its position at onset) and sit (``v_x < 0`` and ``v_y < 0`` together, Holmes
-  2020 §2.1.3, with the CoM at least ``sit_drop_m`` below its highest point since onset, so that
-  sway while standing is not a sit) are detected and reported as events.
+  standing (height above 99 % of the template's peak height, or T̂ elapsed with 90 % of the
+  nominal rise done), step (toe marker more than 0.0762 m from its position at onset) and sit are
+  detected and reported as events. Sit while rising: ``v_x < 0`` and ``v_y < 0`` together (Holmes
+  2020 §2.1.3) with the CoM at least ``sit_drop_m`` below its highest point since onset. Once
+  standing the rise is complete and the trial is a success unless the subject steps or really
+  sits: the CoM descending and back most of the way (``sit_return_fraction``) from its highest
+  point to the seated height, within ``sit_standing_window_s`` of standing; settling, sway and a
+  drift of the standing body are not a sit, and a later descent is the end of the trial.
 
 Everything here is deterministic and driven only by the samples given to it, so a bag replay
 reproduces a live run exactly.
@@ -205,7 +218,13 @@ class SegmenterParams:
     n_durations: int = 100
     t_min: float = 0.75
     min_prefix_s: float = 0.15        # T̂ = T_nom until the prefix is this long
-    onset_samples: int = 12           # a_x must stay above the onset threshold this many samples
+    onset_samples: int = 12           # a_x must stay above the onset threshold this many samples ...
+    onset_min_velocity: float = 0.01  # ... and v_x, rising over that run, must reach this [m/s]
+    onset_noise_k: float = 4.0        # the run must exceed max(threshold, k x a_x noise while seated)
+    onset_noise_tau_s: float = 2.0    # time constant of that noise estimate [s]
+    onset_noise_cap: float = 0.5      # ... but never above this share of the nominal peak a_x
+    onset_noise_min_samples: int = 48  # seated samples before the noise estimate is used
+    onset_buffer: int = 2048          # seated samples kept to go back to the threshold crossing
     align_at_peak: bool = True        # once the a_x (QS: v_y) peak has passed, align the candidates at it
     seat_off_force_n: float = 20.0    # seat force below this means seat-off (when a seat force is given)
     seat_off_velocity_drop: float = 0.05  # kinematic seat-off: v_x drops 5 % below its running max
@@ -214,6 +233,10 @@ class SegmenterParams:
     sit_samples: int = 12             # ... for this many consecutive samples
     sit_drop_m: float = 0.03          # ... with the CoM this far below its highest point since onset
     sit_min_percent: float = 0.15     # no sit judged before this %STS
+    sit_return_fraction: float = 0.6  # once STANDING, a sit needs the CoM back this share of the way
+    #                                   from its highest point to the seated height ...
+    sit_standing_window_s: float = 1.5  # ... within this long after STANDING (later = the trial's end)
+    standing_rise_fraction: float = 0.9  # STANDING also when %STS >= 1 and this share of the nominal rise is done
     rearm_rest_s: float = 0.5         # seated and still this long -> next trial
     rearm_speed: float = 0.05         # [m/s]
     rearm_height_margin: float = 0.08  # above the template's start height [m]
@@ -263,6 +286,7 @@ class OnlineSegmenter:
         self.stand_height = self.params.standing_fraction * float(np.max(template.pos_y))
         self.seated_height = float(template.pos_y[0])
         self.trial_count = 0
+        self._noise_n, self._noise_t, self._noise_mean, self._noise_var = 0, None, 0.0, 0.0  # kept across trials
         self.reset()
 
     def reset(self) -> None:
@@ -282,11 +306,13 @@ class OnlineSegmenter:
         self._hist_t: list[int] = []
         self._hist_T: list[float] = []
         self._prev: tuple[int, float] | None = None
-        self._run: tuple[int, list[tuple[int, float, float, float]]] | None = None
+        self._run: tuple[int, float] | None = None  # (index in _buf where it began, v_x there)
+        self._buf: list[tuple[int, float, float, float]] = []  # recent seated samples (t, a_x, v_x, v_y)
         self._vx_max = -math.inf
         self.seat_off_ns: int | None = None
         self._sit_run = 0
         self._max_height = -math.inf
+        self.standing_ns: int | None = None
         self._rest_since: int | None = None
         self.toe_at_onset: float | None = None
         self.failure: EventKind | None = None
@@ -380,6 +406,53 @@ class OnlineSegmenter:
         self._sse = np.where(inside, err, 0.0).sum(axis=1)
         self._cnt = inside.sum(axis=1).astype(float)
 
+    def confirm_threshold(self) -> float:
+        """The a_x level that confirms an onset: the nominal threshold, or ``onset_noise_k`` times the
+        a_x noise measured while seated if that is higher (noisy markers, a low nominal peak)."""
+        thr = self.template.threshold
+        if self._noise_n < self.params.onset_noise_min_samples:
+            return thr
+        cap = self.params.onset_noise_cap * self.template.peak_ax
+        return max(thr, min(cap, self.params.onset_noise_k * math.sqrt(max(self._noise_var, 0.0))))
+
+    def _noise_update(self, stamp_ns: int, ax: float) -> None:
+        """Exponentially weighted mean and variance of a_x while seated (time constant
+        ``onset_noise_tau_s``)."""
+        dt = 0.0 if self._noise_t is None else max(0.0, (stamp_ns - self._noise_t) * 1e-9)
+        self._noise_t = stamp_ns
+        if self._noise_n == 0:
+            self._noise_mean, self._noise_var = ax, 0.0
+        else:
+            alpha = min(1.0, dt / self.params.onset_noise_tau_s) if self._noise_n > 16 else 1.0 / (self._noise_n + 1)
+            d = ax - self._noise_mean
+            # winsorised at 3 sigma (but never below the threshold, so a quiet start cannot lock it at
+            # zero): one marker-gap artefact must not inflate the noise
+            lim = max(3.0 * math.sqrt(self._noise_var), self.template.threshold) if self._noise_n > 16 else math.inf
+            d = max(-lim, min(lim, d))
+            self._noise_mean += alpha * d
+            self._noise_var += alpha * (d * d * (1.0 - alpha) - self._noise_var)
+        self._noise_n += 1
+
+    def _sitting_back(self, pct: float, h: float, vx: float, vy: float, stamp_ns: int) -> bool:
+        """One sample of the sit rule (module docstring).
+
+        Rising: ``v_x`` and ``v_y`` both below ``-sit_velocity`` (Holmes 2020 §2.1.3) with the CoM
+        ``sit_drop_m`` below its highest point. Standing: the rise is complete, so sway, settling and
+        a drift of the whole body are no sit; only descending (``v_y < -sit_velocity``) with the CoM
+        back ``sit_return_fraction`` of the way from its highest point to the seated height, within
+        ``sit_standing_window_s`` of STANDING (a later descent is the subject sitting down at the end
+        of the trial, which ends it when seated and still).
+        """
+        p = self.params
+        if not (math.isfinite(pct) and pct >= p.sit_min_percent):
+            return False
+        if self.phase is Phase.STANDING:
+            if self.standing_ns is None or (stamp_ns - self.standing_ns) * 1e-9 > p.sit_standing_window_s:
+                return False
+            floor = self._max_height - p.sit_return_fraction * (self._max_height - self.seated_height)
+            return vy < -p.sit_velocity and h < floor
+        return vx < -p.sit_velocity and vy < -p.sit_velocity and h < self._max_height - p.sit_drop_m
+
     # -- per sample ------------------------------------------------------------------------
     def update(self, stamp_ns: int, r: FloatArray, v: FloatArray, a: FloatArray,
                seat_force: float | None = None, toe_x: float | None = None) -> SegmentationState:
@@ -394,20 +467,41 @@ class OnlineSegmenter:
         if self.phase is Phase.SITTING:
             thr = self.template.threshold
             seated = float(r[1]) < self.seated_height + p.rearm_height_margin
-            if ax >= thr and seated:
-                if self._run is None and self._prev is not None and self._prev[1] < thr:
-                    t0, a0 = self._prev
-                    f = (thr - a0) / (ax - a0) if ax != a0 else 1.0
-                    self._run = (int(round(t0 + f * (stamp_ns - t0))), [])
+            thr_c = self.confirm_threshold()
+            buf = self._buf
+            buf.append((stamp_ns, ax, float(v[0]), float(v[1])))
+            if ax >= thr_c and seated:
+                if self._run is None and self._prev is not None and self._prev[1] < thr_c:
+                    self._run = (len(buf) - 1, float(v[0]))
                 if self._run is not None:
-                    self._run[1].append((stamp_ns, ax, float(v[0]), float(v[1])))
-                    if len(self._run[1]) >= p.onset_samples:
-                        self._start_trial(self._run[0], toe_x, events)
-                        for ts, axs, vxs, vys in self._run[1][:-1]:  # the confirming run enters the match
+                    i_run, vx0 = self._run
+                    n_run = len(buf) - i_run
+                    if n_run >= p.onset_samples and float(v[0]) >= p.onset_min_velocity and float(v[0]) > vx0:
+                        # the onset is where a_x crossed the nominal threshold (20 % of the peak), found by
+                        # going back from the confirming run; the samples from there enter the match
+                        j = i_run
+                        while j > 0 and buf[j - 1][1] >= thr:
+                            j -= 1
+                        if j > 0:
+                            t0, a0 = buf[j - 1][0], buf[j - 1][1]
+                            t1, a1 = buf[j][0], buf[j][1]
+                            f = (thr - a0) / (a1 - a0) if a1 != a0 else 1.0
+                            t_on = int(round(t0 + f * (t1 - t0)))
+                        else:
+                            t_on = buf[0][0]
+                        self._start_trial(t_on, toe_x, events)
+                        for ts, axs, vxs, vys in buf[j:-1]:
                             self._accumulate(ts, axs, vxs, vys)
                         self._run = None
+                        buf.clear()
             else:
                 self._run = None
+                if seated:
+                    self._noise_update(stamp_ns, ax)
+            if len(buf) > 4 * p.onset_buffer:  # a run that never confirms: start over
+                self._run = None
+            if len(buf) > p.onset_buffer and self._run is None:
+                del buf[: len(buf) - p.onset_buffer // 2]
             self._prev = (stamp_ns, ax)
             if self.phase is Phase.SITTING:
                 return SegmentationState(self.phase, math.nan, math.nan, False, events)
@@ -435,9 +529,17 @@ class OnlineSegmenter:
                     self.seat_off_ns = stamp_ns
                     events.append(Event(stamp_ns, EventKind.SEAT_OFF, pct,
                                         "seat force" if seat_force is not None else "peak forward CoM velocity"))
-            if float(r[1]) >= self.stand_height and pct >= 0.5:
+            h = float(r[1])
+            if h >= self.stand_height and pct >= 0.5:
                 self.phase = Phase.STANDING
+                self.standing_ns = stamp_ns
                 events.append(Event(stamp_ns, EventKind.STANDING, pct, "height above 99% of the nominal peak"))
+            elif pct >= 1.0 and h >= self.seated_height + p.standing_rise_fraction * (self.stand_height
+                                                                                       - self.seated_height):
+                self.phase = Phase.STANDING
+                self.standing_ns = stamp_ns
+                events.append(Event(stamp_ns, EventKind.STANDING, pct,
+                                    f"T_hat elapsed with {p.standing_rise_fraction:.0%} of the nominal rise done"))
         if self.phase in (Phase.RISING, Phase.STANDING):
             self._max_height = max(self._max_height, float(r[1]))
             if toe_x is not None and self.toe_at_onset is None:
@@ -447,13 +549,14 @@ class OnlineSegmenter:
                 self.phase = Phase.FAILED
                 self.failure = EventKind.STEP
                 events.append(Event(stamp_ns, EventKind.STEP, pct, "toe moved more than 0.0762 m"))
-            elif math.isfinite(pct) and pct >= p.sit_min_percent and vx < -p.sit_velocity and vy < -p.sit_velocity \
-                    and float(r[1]) < self._max_height - p.sit_drop_m:
+            elif self._sitting_back(pct, float(r[1]), vx, vy, stamp_ns):
                 self._sit_run += 1
                 if self._sit_run >= p.sit_samples:
+                    standing = self.phase is Phase.STANDING
                     self.phase = Phase.FAILED
                     self.failure = EventKind.SIT
-                    events.append(Event(stamp_ns, EventKind.SIT, pct, "v_x < 0 and v_y < 0"))
+                    events.append(Event(stamp_ns, EventKind.SIT, pct,
+                                        "back toward the seat after standing" if standing else "v_x < 0 and v_y < 0"))
             else:
                 self._sit_run = 0
         if self.phase in (Phase.STANDING, Phase.FAILED):

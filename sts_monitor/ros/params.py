@@ -46,6 +46,12 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "segmentation.sit_velocity": (_S.sit_velocity, "sit: v_x and v_y both below -this [m/s]", 0.0, 2.0),
     "segmentation.sit_samples": (_S.sit_samples, "sit: for this many consecutive samples", 1, 10000),
     "segmentation.sit_drop": (_S.sit_drop_m, "sit: with the CoM this far below its highest point [m]", 0.0, 1.0),
+    "segmentation.sit_return_fraction": (_S.sit_return_fraction, "sit once standing: the CoM back this share of the "
+                                         "way from its highest point to the seated height", 0.0, 1.0),
+    "segmentation.sit_standing_window": (_S.sit_standing_window_s, "sit once standing: only this long after "
+                                         "STANDING (a later descent ends the trial) [s]", 0.0, 60.0),
+    "segmentation.onset_min_velocity": (_S.onset_min_velocity, "onset: v_x must have risen to this over the "
+                                        "onset run [m/s]", 0.0, 1.0),
     "risk.caution_margin": (_R.caution_margin, "CAUTION when the basin margin 1-beta is below this", 0.0, 1.0),
     "risk.hysteresis": (_R.hysteresis, "a milder level needs the margin to clear its threshold by this", 0.0, 1.0),
     "risk.enter_samples": (_R.enter_samples, "consecutive samples needed to raise the level", 1, 10000),
@@ -138,7 +144,10 @@ def monitor_config(p: dict[str, Any]) -> MonitorConfig:
                                   sit_drop_m=float(p["segmentation.sit_drop"]),
                                   seat_off_force_n=float(p["segmentation.seat_off_force"]),
                                   sit_velocity=float(p["segmentation.sit_velocity"]),
-                                  sit_samples=int(p["segmentation.sit_samples"])),
+                                  sit_samples=int(p["segmentation.sit_samples"]),
+                                  sit_return_fraction=float(p["segmentation.sit_return_fraction"]),
+                                  sit_standing_window_s=float(p["segmentation.sit_standing_window"]),
+                                  onset_min_velocity=float(p["segmentation.onset_min_velocity"])),
         risk=RiskParams(caution_margin=float(p["risk.caution_margin"]), hysteresis=float(p["risk.hysteresis"]),
                         enter_samples=int(p["risk.enter_samples"]), exit_samples=int(p["risk.exit_samples"]),
                         map_caution=bool(p["risk.map_caution"])))
