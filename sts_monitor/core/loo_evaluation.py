@@ -46,6 +46,9 @@ FloatArray = NDArray[np.float64]
 N_STEPS = 200
 DILATIONS = (1.0, 1.05, 1.25)
 BASIN_TYPES = ("inputbounds", "fffb", "lqr", "naive")
+#: Facet-search iterations (:func:`refine_gauge`) before an undecided step goes to the LP (1 was
+#: the cheapest on a 20-successes group: 2.5 vs 4.6 CPU-s with 12, 3.7 with none).
+REFINE_ITER = 1
 
 
 class EvaluationError(StsMonitorError):
@@ -212,9 +215,32 @@ def _straddles(lo: FloatArray, up: FloatArray, thr: FloatArray) -> NDArray[np.bo
 
 
 def _lp(center: FloatArray, generators: FloatArray, point: FloatArray) -> float:
-    from sts_monitor.core.zonotope import Zonotope
+    """The gauge of eq. (2.16) by one LP, in the scaled form with 4 equality rows.
 
-    return float(Zonotope(center, generators).drop_zero_generators().gauge_lp(point))
+    ``min ||b||_inf s.t. G b = y`` (``y = x - c``) equals ``1 / lambda*`` with
+    ``lambda* = max lambda s.t. G g = lambda y, -1 <= g <= 1`` (substitute ``b = g / lambda``):
+    the same optimum, but the box is simple bounds, so HiGHS' dual simplex works on 4 rows
+    instead of ``2 P + 4`` (about 9x faster for 800 generators). ``inf`` when ``y`` is outside
+    the span of ``G``; 0 at the centre.
+    """
+    from scipy.optimize import linprog
+
+    G = generators[:, np.linalg.norm(generators, axis=0) > 0]
+    y = np.asarray(point, dtype=float) - center
+    if not np.any(y):
+        return 0.0
+    P = G.shape[1]
+    cost = np.zeros(P + 1)
+    cost[0] = -1.0
+    a_eq = np.concatenate([-y[:, None], G], axis=1)
+    bounds = np.empty((P + 1, 2))
+    bounds[0] = (0.0, np.inf)
+    bounds[1:] = (-1.0, 1.0)
+    res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(y.shape[0]), bounds=bounds, method="highs-ds")
+    if res.status != 0:
+        raise EvaluationError(f"gauge LP failed: {res.message}")
+    lam = -float(res.fun)
+    return float("inf") if lam <= 0.0 else 1.0 / lam
 
 
 def tight_bounds(centers: FloatArray, generators: FloatArray, points: FloatArray,
@@ -254,7 +280,8 @@ def decide(centers: FloatArray, generators: FloatArray, points: FloatArray, thre
 
 
 def decide_trajectory(centers: FloatArray, generators: FloatArray, points: FloatArray,
-                      thresholds: tuple[float, ...] = DILATIONS) -> tuple[dict[float, FloatArray], int]:
+                      thresholds: tuple[float, ...] = DILATIONS, refine_iter: int | None = None
+                      ) -> tuple[dict[float, FloatArray], int]:
     """Per-threshold gauge values that decide exactly whether one trajectory leaves each dilation.
 
     The same decision as :func:`tight_bounds` followed by :func:`decide`, with work done only
@@ -273,6 +300,8 @@ def decide_trajectory(centers: FloatArray, generators: FloatArray, points: Float
     lower bound elsewhere, so the first reported exit is the first step *proven* outside) and the
     number of LPs solved.
     """
+    if refine_iter is None:
+        refine_iter = REFINE_ITER
     thr = sorted({float(t) for t in thresholds})
     lo, up, dirs = gauge_bounds(centers, generators, points, tuple(thr), return_directions=True,
                                 stop_above=thr[-1])
@@ -282,9 +311,10 @@ def decide_trajectory(centers: FloatArray, generators: FloatArray, points: Float
     for s in reversed(thr):
         if not np.any(lo > s):
             for i in np.flatnonzero((lo <= s) & (up > s) & (up - lo > 1e-9)):
-                if not refined[i]:
-                    lo[i], up[i] = refine_gauge(centers[i], generators[i], points[i], dirs[i], lo[i], up[i])
-                    refined[i] = True
+                if not refined[i] and refine_iter > 0:
+                    lo[i], up[i] = refine_gauge(centers[i], generators[i], points[i], dirs[i], lo[i], up[i],
+                                                max_iter=refine_iter)
+                refined[i] = True
                 if lo[i] <= s < up[i] and up[i] - lo[i] > 1e-9:
                     if i not in solved:
                         solved[i] = _lp(centers[i], generators[i], points[i])
@@ -370,7 +400,7 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
 
     ``method``: ``"fast"`` (:func:`decide_trajectory`), ``"bounds"`` (the former path: every
     undecided step refined, then :func:`decide`) or ``"lp"`` (the reference: the LP of eq. 2.16
-    at every checked step). All three give the same predictions; ``max_gauge`` and the first exit
+    as the paper writes it, :meth:`Zonotope.gauge_lp`, at every checked step). All three give the same predictions; ``max_gauge`` and the first exit
     are exact only with ``"lp"`` (the others report bounds on the correct side of each threshold).
     """
     from sts_monitor.core.trajectory_check import check_trajectory
@@ -402,7 +432,10 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
                 vals[float(s)], n_new = decide(C, G, X, s, lo, up, cache)
                 n_lp += n_new
         elif method == "lp":
-            exact = np.array([_lp(C[i], G[i], X[i]) for i in range(steps.size)])
+            from sts_monitor.core.zonotope import Zonotope
+
+            exact = np.array([float(Zonotope(C[i], G[i]).drop_zero_generators().gauge_lp(X[i]))
+                              for i in range(steps.size)])
             vals = {float(s): exact for s in dilations}
             n_lp = int(steps.size)
         else:

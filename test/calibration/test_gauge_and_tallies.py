@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sts_monitor.core.loo_evaluation import TrialResult, decide, decide_trajectory, gauge_bounds, tight_bounds
+from sts_monitor.core.loo_evaluation import (
+    TrialResult,
+    _lp,
+    decide,
+    decide_trajectory,
+    gauge_bounds,
+    tight_bounds,
+)
 from sts_monitor.core.tallies import as_json, as_text, tallies
 from sts_monitor.core.zonotope import Zonotope
 
@@ -37,6 +44,22 @@ def test_bounds_bracket_the_lp_and_decide_exactly():
         # and wherever the bounds decide, they are on the LP's side
         sure = (up <= s) | (lo > s)
         assert np.all((val[sure] > s) == (exact[sure] > s))
+
+
+def test_scaled_lp_equals_the_papers_lp():
+    # 1 / max{lambda : G g = lambda y, |g| <= 1} is the same optimum as eq. (2.16)
+    rng = np.random.default_rng(5)
+    for P in (4, 30, 300):
+        G = rng.normal(size=(4, P)) * rng.uniform(0.01, 1.0, size=P)
+        c = rng.normal(size=4)
+        Z = Zonotope(c, G)
+        for scale in (0.1, 1.0, 5.0):
+            x = c + scale * rng.normal(size=4)
+            assert _lp(c, G, x) == pytest.approx(float(Z.gauge_lp(x)), rel=1e-8)
+    assert _lp(c, G, c) == 0.0
+    flat = np.zeros((4, 3))
+    flat[:2] = rng.normal(size=(2, 3))  # a zonotope in a plane: points off it have no gauge
+    assert _lp(np.zeros(4), flat, np.array([0.0, 0.0, 1.0, 0.0])) == np.inf
 
 
 def test_trajectory_decisions_match_one_lp_per_step():
