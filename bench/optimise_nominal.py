@@ -1,11 +1,14 @@
-"""Nominal-motion optimisation: cold start (the paper's routine) against a warm start.
+"""Nominal-motion optimisation of a session: cold and sequential against warm-started in a pool.
 
 Run: OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/optimise_nominal.py [--subjects 3] [--seed 2026]
 
 Subjects are drawn like ``sts-monitor simulate --seed SEED``. Baseline in the same run: every
-(subject, strategy) optimised cold from the slow initial motion; the same problems warm-started
-from subject S01's optimum of the strategy (sts_optimizer.warm_start). Reports wall time per
-optimisation, event-defined durations, costs and whether eqs. 8-11 hold; the last line is JSON.
+(subject, strategy) optimised cold from the slow initial motion, one after the other in this
+process (``sts_optimizer.optimize_nominal`` without template). Then the same session through the
+``simulate`` command's provider (fresh temporary cache): per strategy the first subject cold,
+the others warm-started from it (``sts_optimizer.warm_start``), in a pool of ``--workers``
+processes. Reports wall times, event-defined durations and costs of both and whether every
+motion satisfies eqs. 8-11 and the strength limits; the last line is JSON.
 """
 
 from __future__ import annotations
@@ -13,11 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from sts_monitor.commands.simulate import make_cached_provider  # noqa: E402
 from sts_monitor.core import session_plan as sp  # noqa: E402
 from sts_monitor.core import session_simulation as ss  # noqa: E402
 from sts_monitor.core import sts_motion as mot  # noqa: E402
@@ -30,43 +35,45 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--subjects", type=int, default=3)
     ap.add_argument("--strategies", default="N,MT,QS")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--max-degree", type=int, default=7)
     a = ap.parse_args()
-    strategies = [s for s in a.strategies.split(",") if s]
-    cfg = sp.SessionConfig(seed=a.seed, n_subjects=a.subjects, strategies=tuple(strategies))
+    strategies = tuple(s for s in a.strategies.split(",") if s)
+    cfg = sp.SessionConfig(seed=a.seed, n_subjects=a.subjects, strategies=strategies)
     subjects = sp.draw_subjects(cfg, lambda s, h, m: mot.thighs_horizontal_seat_height(tlm.make_body(s, h, m)))
-    rows = []
-    templates = {}
-    for subj in subjects:
-        body = tlm.make_body(subj.sex, subj.height, subj.mass, subj.strength)
+    bodies = {s.subject: tlm.make_body(s.sex, s.height, s.mass, s.strength) for s in subjects}
+    cold: dict[tuple[str, str], dict] = {}
+    t0 = time.perf_counter()
+    for s in subjects:
         for st in strategies:
-            t0 = time.perf_counter()
-            cold = so.optimize_sts(body, subj.seat_height, st)
-            t_cold = time.perf_counter() - t0
-            row = {"subject": subj.subject, "strategy": st, "seat_m": subj.seat_height,
-                   "cold_s": round(t_cold, 2), "cold_T_s": round(ss.nominal_events(body, cold.paths).duration, 3),
-                   "cold_cost": round(cold.cost, 1), "cold_feasible": cold.history[-1].feasible}
-            if st in templates:
-                tb, tp = templates[st]
-                t0 = time.perf_counter()
-                warm = so.optimize_sts(body, subj.seat_height, st, start=so.warm_start(tp, tb, body, subj.seat_height))
-                row.update({"warm_s": round(time.perf_counter() - t0, 2),
-                            "warm_T_s": round(ss.nominal_events(body, warm.paths).duration, 3),
-                            "warm_cost": round(warm.cost, 1), "warm_feasible": warm.history[-1].feasible})
-            else:
-                templates[st] = (body, cold.paths)
-            rows.append(row)
-            print(row, flush=True)
-    warm_rows = [r for r in rows if "warm_s" in r]
-    cold_mean = sum(r["cold_s"] for r in warm_rows) / max(len(warm_rows), 1)
-    warm_mean = sum(r["warm_s"] for r in warm_rows) / max(len(warm_rows), 1)
+            t1 = time.perf_counter()
+            r = so.optimize_nominal(bodies[s.subject], s.seat_height, st, max_degree=a.max_degree)
+            cold[(s.subject, st)] = {"s": round(time.perf_counter() - t1, 2), "T": round(r.events().duration, 3),
+                                     "cost": round(r.cost, 1)}
+            print("cold", s.subject, st, cold[(s.subject, st)], flush=True)
+    t_cold = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        provider = make_cached_provider(Path(tmp), a.max_degree, cfg, workers=a.workers)
+        t0 = time.perf_counter()
+        warm = {}
+        feasible = True
+        for s in subjects:
+            for st in strategies:
+                paths = provider(bodies[s.subject], s, st)
+                feasible &= so.is_feasible(bodies[s.subject], paths, dt=0.001)
+                warm[(s.subject, st)] = {"T": round(ss.nominal_events(bodies[s.subject], paths).duration, 3),
+                                         "start": paths.meta.get("start", "")}
+        t_pool = time.perf_counter() - t0
+    for k in cold:
+        print("pool", *k, warm[k], flush=True)
+    dT = [abs(warm[k]["T"] - cold[k]["T"]) for k in cold]
     print(json.dumps({
-        "bench": "optimise_nominal", "seed": a.seed, "subjects": a.subjects, "strategies": strategies,
-        "optimisations": len(rows), "cold_s_mean": round(sum(r["cold_s"] for r in rows) / len(rows), 2),
-        "compared": len(warm_rows), "cold_s_mean_compared": round(cold_mean, 2), "warm_s_mean": round(warm_mean, 2),
-        "speedup": round(cold_mean / warm_mean, 2) if warm_mean > 0 else None,
-        "all_feasible_cold": all(r["cold_feasible"] for r in rows),
-        "all_feasible_warm": all(r.get("warm_feasible", True) for r in rows),
-        "warm_cost_ratio_mean": round(sum(r["warm_cost"] / r["cold_cost"] for r in warm_rows) / max(len(warm_rows), 1), 4),
+        "bench": "optimise_nominal", "seed": a.seed, "subjects": a.subjects, "strategies": list(strategies),
+        "optimisations": len(cold), "workers": a.workers,
+        "cold_sequential_s": round(t_cold, 1), "pool_warm_s": round(t_pool, 1),
+        "speedup": round(t_cold / t_pool, 2) if t_pool > 0 else None,
+        "all_feasible": bool(feasible), "duration_abs_diff_max_s": round(max(dT), 3),
+        "durations_cold_s": {f"{k[0]}_{k[1]}": v["T"] for k, v in cold.items()},
     }))
 
 

@@ -21,6 +21,10 @@ How the paper's requirements are met:
   stiff. The feasible start minimises the squared constraint violations first, as the paper's
   initial problem minimises eq. 4. The reported cost adds eq. 4 with the paper's weights, which
   is zero at a feasible optimum.
+* Strength: the active joint moments stay within the subject's strength limits
+  (:class:`three_link_model.StrengthLimits`, scaled by the subject's strength factor) as further
+  hard constraints -- the paper checks this after the fact (its Fig. 4); here it is imposed so
+  every nominal motion can be tracked by the torque-limited controller of the perturbed trials.
 * Cost units: eq. 5 in N^2 m^2 s; SLSQP sees it divided by ``(m g l_leg)^2`` so one scaling fits
   every subject (the optimum does not depend on this positive factor).
 * Convergence: the routine elevates up to ``max_degree`` (default 7: eight control points per
@@ -288,6 +292,11 @@ def cost_terms(
     error = np.sum(wall * _eq4(body, reach, dyn, weights), axis=-1)
     cons = _feasibility(body, xa[:, np.r_[0:n_grid, n_grid + 1]],
                         _take(dyn, np.r_[0:n_grid, n_grid + 1])).reshape(b, -1)
+    # joint moments within the subject's strength (three_link_model.StrengthLimits)
+    lo, hi = body.strength.bounds()
+    mgl = body.mass * tlm.G * (body.lengths[0] + body.lengths[1])
+    tau = dyn.tau[:, np.r_[0:n_grid, n_grid + 1]]
+    cons = np.concatenate([cons, ((hi - tau) / mgl).reshape(b, -1), ((tau - lo) / mgl).reshape(b, -1)], axis=1)
     extra = np.zeros(b)
     scale = body.mass * tlm.G * (body.lengths[0] + body.lengths[1])
     if weights.hurry > 0.0 and not errors_only:
@@ -461,13 +470,20 @@ def seated_hip_height(body: tlm.ThreeLinkBody, postures: mot.Postures, seat_heig
     return float(res.x)
 
 
-def is_feasible(body: tlm.ThreeLinkBody, paths: mot.MotionPaths, dt: float = 0.005, tol: float = 1e-9) -> bool:
-    """True when eqs. 8-11 hold (zero foot and workspace errors) on a fine grid over the window."""
+def is_feasible(body: tlm.ThreeLinkBody, paths: mot.MotionPaths, dt: float = 0.005, tol: float = 1e-9,
+                strength: bool = True) -> bool:
+    """True when eqs. 8-11 hold (zero foot and workspace errors) on a fine grid over the window
+    and, with ``strength``, the active joint moments stay within the body's strength limits
+    (1 % tolerance: SLSQP may end a hair outside)."""
     t = np.arange(0.0, mot.WINDOW + 0.5 * dt, dt)
     ev = mot.evaluate_motion(body, paths, t)
     d = ev.dynamics
-    return bool(np.all(np.abs(d.error_tip) <= tol) and np.all(d.error_lift <= tol)
-                and np.all(d.error_slip <= tol) and np.all(ev.reach_error <= tol))
+    ok = bool(np.all(np.abs(d.error_tip) <= tol) and np.all(d.error_lift <= tol)
+              and np.all(d.error_slip <= tol) and np.all(ev.reach_error <= tol))
+    if ok and strength:
+        lo, hi = body.strength.bounds()
+        ok = bool(np.all(d.tau <= 1.01 * hi) and np.all(d.tau >= 1.01 * lo))
+    return ok
 
 
 def optimize_sts_multistart(
@@ -625,3 +641,38 @@ def warm_start(template: mot.MotionPaths, template_body: tlm.ThreeLinkBody, body
     vh = np.asarray(template.values[2], dtype=float).copy()
     return mot.MotionPaths([np.asarray(t, dtype=float).copy() for t in template.times], [vx, vy, vh],
                            float(seat_height), replace(post, y_sit=ys, x_stand=x_stand))
+
+
+def acceptable(body: tlm.ThreeLinkBody, result: OptimalMotion) -> bool:
+    """A usable nominal motion: eqs. 8-11 hold and the event-defined duration is in (0.3, 4.5) s."""
+    dur = result.events().duration
+    return bool(result.history and result.history[-1].feasible and 0.3 < dur < 4.5)
+
+
+def optimize_nominal(
+    body: tlm.ThreeLinkBody, seat_height: float, strategy: str,
+    template: tuple[tlm.ThreeLinkBody, mot.MotionPaths] | None = None,
+    starts: tuple[float, ...] = (3.5, 2.0, 2.8), **kw: object,
+) -> OptimalMotion:
+    """The nominal motion of a subject: warm start from ``template`` if given, else cold starts.
+
+    ``template = (body_ref, paths_ref)`` is another subject's optimum of the same strategy
+    (:func:`warm_start` scales it). If the warm-started result is not :func:`acceptable`, or no
+    template is given, the routine runs from the slow initial motions of ``starts`` in turn and
+    returns the first acceptable result. Raises :class:`OptimizationError` when none is.
+    """
+    tried: list[str] = []
+    if template is not None:
+        res = optimize_sts(body, seat_height, strategy,
+                           start=warm_start(template[1], template[0], body, seat_height), **kw)  # type: ignore[arg-type]
+        if acceptable(body, res):
+            res.paths.meta["start"] = "warm"
+            return res
+        tried.append(f"warm start (duration {res.events().duration:.3f} s, feasible {res.history[-1].feasible})")
+    for d in starts:
+        res = optimize_sts(body, seat_height, strategy, initial_duration=d, **kw)  # type: ignore[arg-type]
+        if acceptable(body, res):
+            res.paths.meta["start"] = f"cold {d} s"
+            return res
+        tried.append(f"start {d} s (duration {res.events().duration:.3f} s, feasible {res.history[-1].feasible})")
+    raise OptimizationError(f"no feasible {strategy} motion for seat {seat_height} m: " + "; ".join(tried))

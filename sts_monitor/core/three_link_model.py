@@ -43,10 +43,14 @@ class ModelError(StsMonitorError):
 class StrengthLimits:
     """Maximal voluntary joint moments [N m], anatomical directions, both legs together.
 
-    Defaults per kg of body mass, for both legs together, are conservative round values for
-    healthy adults (per leg about 1.5 N m/kg plantarflexion, 0.6 N m/kg dorsiflexion, 2 N m/kg knee extension, 1.8 N m/kg
-    hip extension; the order of the normative strengths Norman-Gerum & McPhee compare with in
-    their Fig. 4, from Schultz et al. 1992). They are assumptions, not a fitted table.
+    Defaults per kg of body mass and per leg (doubled for the lumped legs): knee extension
+    2.0 N m/kg and flexion 1.0 N m/kg, at the lower end of the pooled 95 % confidence intervals of
+    isometric knee strength of healthy adults in the meta-analysis of Sarabon, Kozinc & Perman
+    (2021, Front. Physiol. 12:767941; mid-range knee angle: extension women 2.08-2.74, men
+    2.92-3.45 N m/kg; flexion men 1.15-1.62 N m/kg). Ankle plantarflexion 1.5, dorsiflexion 0.6,
+    hip extension 1.8 and hip flexion 1.2 N m/kg are rounded values of the same order as the
+    normative strengths Norman-Gerum & McPhee compare with in their Fig. 4 (Schultz et al. 1992,
+    J. Biomech. 25:1383); those four are assumptions, not a fitted table.
     """
 
     ankle_plantarflexion: float
