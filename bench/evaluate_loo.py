@@ -1,16 +1,22 @@
-"""Benchmark: leave-one-out evaluation (Holmes 2020 §2.5.3) on a fitted session, and its gauge baseline.
+"""Benchmark: leave-one-out evaluation (Holmes 2020 §2.5.3) and `fit`, each against a baseline in the same run.
 
 Measures, on the trials written by ``sts-monitor fit`` (``--fit-dir``):
 
-* the full leave-one-out evaluation of all four basin types with the Table 5 dilations, on
-  ``--workers`` processes (what ``sts-monitor evaluate --fit-dir`` runs);
-* the gauge stage alone on a sample of (basin, trial) pairs, with our bounds-then-LP gauges and
-  with the baseline of one LP (eq. 2.16, HiGHS) per checked step, in the same run, checking that
-  both give the same predictions.
+* the full leave-one-out evaluation of all four basin types with the Table 5 dilations on
+  ``--workers`` processes (what ``sts-monitor evaluate --fit-dir`` runs): wall and CPU seconds,
+  folds, Input Bounds share of successes kept;
+* on the ``--baseline-groups`` largest subject-strategy groups, the whole leave-one-out (fits and
+  checks) with the fast gauges and with the former path (every undecided step refined for 12
+  facet-search iterations, the paper's LP form of eq. 2.16), CPU seconds of each and whether
+  every prediction agrees;
+* the Input Bounds fit of those groups' full training sets, batched (current) against one QP per
+  knot and axis (former), CPU seconds;
+* with ``--session DIR``: ``sts-monitor fit`` of that session (wall, read/prepare split, trials).
 
 Usage::
 
-    .venv/bin/python bench/evaluate_loo.py --fit-dir FIT_DIR [--workers 2] [--sample 12]
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/evaluate_loo.py --fit-dir FIT_DIR [--workers 2]
+        [--baseline-groups 1] [--session BAGS --fit-out DIR] [--skip-full]
 
 Last line: a JSON object with the figures.
 """
@@ -19,69 +25,111 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
+def _ib_per_knot(nts: list, mass: float) -> float:
+    """CPU seconds of the former Input Bounds fit: one QP per well-determined knot and axis."""
+    from sts_monitor.core.controller_fitting import _input_bounds_axis, _stack, well_determined_knots
+
+    c0 = time.process_time()
+    X, U, V = _stack(nts)
+    for j in np.flatnonzero(well_determined_knots(X, V)):
+        sel = V[:, j]
+        for ax in range(2):
+            _input_bounds_axis(X[sel, j], U[sel, j, ax])
+    return time.process_time() - c0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--fit-dir", type=Path, required=True)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--sample", type=int, default=12, help="trials for the gauge baseline")
-    ap.add_argument("--skip-full", action="store_true", help="only the gauge comparison")
+    ap.add_argument("--baseline-groups", type=int, default=1, help="largest groups run on the former path too")
+    ap.add_argument("--skip-full", action="store_true", help="no full leave-one-out")
+    ap.add_argument("--session", type=Path, help="bags to time `sts-monitor fit` on")
+    ap.add_argument("--fit-out", type=Path, help="output folder of that fit (default: a temporary one)")
     args = ap.parse_args()
 
     from sts_monitor.commands.evaluate import groups_from_fit_dir
-    from sts_monitor.core.calibration import FitSettings, fit_basins
-    from sts_monitor.core.loo_evaluation import _check, _to_prepared, evaluate_all
+    from sts_monitor.core.calibration import fit_input_bounds_standardised, normalised_trials
+    from sts_monitor.core.loo_evaluation import _to_prepared, evaluate_all, evaluate_group
     from sts_monitor.core.tallies import tallies
 
-    groups, skipped = groups_from_fit_dir(args.fit_dir, None)
+    load = os.getloadavg()[0]
+    groups, _ = groups_from_fit_dir(args.fit_dir, None)
     n_trials = sum(len(g[0]) for g in groups)
-    out: dict[str, object] = {"n_groups": len(groups), "n_trials": n_trials, "workers": args.workers}
+    n_folds = sum(sum(t.success for t in g[0]) for g in groups)
+    out: dict[str, object] = {"n_groups": len(groups), "n_trials": n_trials, "n_folds": n_folds,
+                              "workers": args.workers, "load_avg_1min_at_start": round(load, 2)}
     if not args.skip_full:
         t0 = time.perf_counter()
         evals = evaluate_all(groups, workers=args.workers, progress=True)
         wall = time.perf_counter() - t0
         res = [r for e in evals for r in e.results]
-        t4 = tallies(res)["table4"]
-        out.update(loo_wall_s=round(wall, 1), loo_group_s_sum=round(sum(e.seconds for e in evals), 1),
+        ib = tallies(res)["table4"].get("inputbounds", {})
+        out.update(loo_wall_s=round(wall, 1), loo_cpu_s=round(sum(e.cpu_seconds for e in evals), 1),
                    lp_solved=sum(e.n_lp for e in evals), steps_checked=sum(e.n_gauges for e in evals),
-                   ib_success_pct=t4.get("inputbounds", {}).get("successful").percent if "inputbounds" in t4 else None)
-        print(f"full leave-one-out: {n_trials} trials, {len(groups)} groups, {wall:.1f} s wall on {args.workers} "
-              f"worker(s); {out['lp_solved']} LPs for {out['steps_checked']} checked steps")
-    # gauge baseline on the largest group's single basins (all successes)
-    trs, mass = max(groups, key=lambda g: len(g[0]))
-    succ = [t for t in trs if t.success]
-    fb = fit_basins([_to_prepared(t) for t in succ], mass, FitSettings())
-    rng = np.random.default_rng(0)
-    sample = [trs[i] for i in rng.choice(len(trs), size=min(args.sample, len(trs)), replace=False)]
-    ours = base = 0.0
-    agree = total = 0
-    from sts_monitor.core.trajectory_check import check_trajectory
-    from sts_monitor.core.zonotope import Zonotope
+                   ib_success_pct=ib["successful"].percent if ib else None,
+                   ib_failure_pct=ib["step_sit"].percent if ib else None)
+        print(f"full leave-one-out: {n_trials} trials, {n_folds} folds, {len(groups)} groups: {wall:.1f} s wall, "
+              f"{out['loo_cpu_s']} CPU-s on {args.workers} worker(s); {out['lp_solved']} LPs for "
+              f"{out['steps_checked']} checked steps", flush=True)
 
-    for name, basin in fb.basins.items():
-        for tr in sample:
-            t0 = time.perf_counter()
-            res, _, _ = _check(basin, tr, name, (1.0,))
-            ours += time.perf_counter() - t0
-            t0 = time.perf_counter()
-            chk = check_trajectory(lambda k, x: float(Zonotope(basin.centers[k], basin.generators[k])
-                                                      .drop_zero_generators().gauge_lp(x)),
-                                   np.nan_to_num(tr.states[:200]), tr.pert_norm, tr.step_norm, tr.sit_norm)
-            base += time.perf_counter() - t0
-            total += 1
-            agree += int(chk.prediction == res[0].prediction)
-    out.update(gauge_pairs=total, gauge_ours_s=round(ours, 3), gauge_lp_baseline_s=round(base, 3),
-               gauge_speedup=round(base / ours, 1) if ours > 0 else None, gauge_predictions_agree=agree)
-    print(f"gauges on {total} (basin, trial) pairs of {trs[0].subject} {trs[0].strategy}: ours {ours:.2f} s, "
-          f"one LP per step {base:.2f} s ({out['gauge_speedup']}x); predictions agree {agree}/{total}")
+    big = sorted(groups, key=lambda g: -sum(t.success for t in g[0]))[: max(0, args.baseline_groups)]
+    fast_cpu = base_cpu = ib_batch = ib_loop = 0.0
+    agree = total = 0
+    for trs, mass in big:
+        preds = {}
+        for method in ("fast", "baseline"):
+            c0 = time.process_time()
+            ge = evaluate_group(trs, mass, gauge_method=method)
+            dt = time.process_time() - c0
+            if method == "fast":
+                fast_cpu += dt
+            else:
+                base_cpu += dt
+            preds[method] = {(r.trial_id, r.basin, r.dilation): r.prediction for r in ge.results}
+        total += len(preds["baseline"])
+        agree += sum(preds["fast"].get(k) == v for k, v in preds["baseline"].items())
+        nts = normalised_trials([_to_prepared(t) for t in trs if t.success])
+        c0 = time.process_time()
+        fit_input_bounds_standardised(nts, mass)
+        ib_batch += time.process_time() - c0
+        ib_loop += _ib_per_knot(nts, mass)
+        print(f"group {trs[0].subject} {trs[0].strategy} ({sum(t.success for t in trs)} folds): leave-one-out CPU "
+              f"fast {fast_cpu:.1f} s vs former {base_cpu:.1f} s; IB fit batched {ib_batch:.3f} s vs per knot "
+              f"{ib_loop:.3f} s", flush=True)
+    if big:
+        out.update(baseline_groups=[f"{g[0][0].subject} {g[0][0].strategy}" for g in big],
+                   group_loo_cpu_fast_s=round(fast_cpu, 2), group_loo_cpu_former_s=round(base_cpu, 2),
+                   group_loo_speedup=round(base_cpu / fast_cpu, 2) if fast_cpu > 0 else None,
+                   predictions_agree=agree, predictions_total=total,
+                   ib_fit_cpu_batched_s=round(ib_batch, 3), ib_fit_cpu_per_knot_s=round(ib_loop, 3))
+
+    if args.session is not None:
+        import subprocess
+        import tempfile
+
+        fit_out = args.fit_out or Path(tempfile.mkdtemp(prefix="bench_fit_")) / "fit"
+        cmd = [sys.executable, "-m", "sts_monitor.cli", "fit", str(args.session), "--out", str(fit_out), "--quiet",
+               "--workers", str(args.workers)]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=str(Path(__file__).resolve().parents[1]))
+        wall = time.perf_counter() - t0
+        head = next((ln for ln in proc.stdout.splitlines() if ln.startswith("fit:")), "")
+        out.update(fit_wall_s=round(wall, 1), fit_rc=proc.returncode, fit_summary=head)
+        print(f"fit of {args.session}: {wall:.1f} s wall (rc {proc.returncode}); {head}", flush=True)
+    out["load_avg_1min_at_end"] = round(os.getloadavg()[0], 2)
     print(json.dumps(out))
     return 0
 

@@ -212,7 +212,9 @@ def load_session(args: argparse.Namespace) -> SessionData:
 
 # ----------------------------------------------------------------------------------- segmentation
 def segmentation_errors(data: SessionData) -> dict[str, Any]:
-    """Start and T errors against the bags' ground truth (``true_start_s``, ``true_T_s``), per strategy."""
+    """Start, T and end (start + T) errors against the bags' ground truth (``true_start_s``,
+    ``true_T_s``), per strategy, over all trials and over the successful ones (key ``<st>
+    success``): the end error separates a shifted onset from a wrong duration."""
     per: dict[str, dict[str, list[float]]] = {}
     rows = []
     for (sub, st), g in sorted(data.groups.items()):
@@ -221,9 +223,12 @@ def segmentation_errors(data: SessionData) -> dict[str, Any]:
                 continue
             e_T = t.segment.T - t.truth["T"]
             e_s = t.segment.start - t.truth["start"]
-            d = per.setdefault(st, {"T": [], "start": []})
-            d["T"].append(e_T)
-            d["start"].append(e_s)
+            keys = [st] + ([f"{st} success"] if t.outcome == "success" else [])
+            for key in keys:
+                d = per.setdefault(key, {"T": [], "start": [], "end": []})
+                d["T"].append(e_T)
+                d["start"].append(e_s)
+                d["end"].append(e_T + e_s)
             rows.append({"trial_id": t.trial_id, "strategy": st, "condition": t.condition, "outcome": t.outcome,
                          "T": t.segment.T, "true_T": t.truth["T"], "start": t.segment.start,
                          "true_start": t.truth["start"], "method": t.segment.method})
@@ -231,24 +236,25 @@ def segmentation_errors(data: SessionData) -> dict[str, Any]:
     def stats(v: list[float]) -> dict[str, float]:
         a = np.abs(np.asarray(v))
         return {"n": int(a.size), "median_abs_s": float(np.median(a)), "p95_abs_s": float(np.percentile(a, 95)),
-                "mean_signed_s": float(np.mean(v))}
+                "mean_signed_s": float(np.mean(v)), "median_signed_s": float(np.median(v))}
 
-    summary = {st: {"T": stats(d["T"]), "start": stats(d["start"])} for st, d in per.items()}
-    allT = [e for d in per.values() for e in d["T"]]
-    alls = [e for d in per.values() for e in d["start"]]
-    if allT:
-        summary["all"] = {"T": stats(allT), "start": stats(alls)}
+    summary = {st: {k: stats(v) for k, v in d.items()} for st, d in sorted(per.items())}
+    plain = [d for st, d in per.items() if not st.endswith(" success")]
+    if plain:
+        summary["all"] = {k: stats([e for d in plain for e in d[k]]) for k in ("T", "start", "end")}
     return {"summary": summary, "trials": rows}
 
 
 def segmentation_text(seg: dict[str, Any]) -> str:
-    lines = ["Segmentation vs ground truth (|error| in s)",
-             f"{'strategy':<9} {'n':>4}  {'T median':>9} {'T p95':>7} {'T bias':>7}  "
-             f"{'start median':>12} {'start p95':>9} {'start bias':>10}"]
+    lines = ["Segmentation vs ground truth (|error| median / p95 and signed median, s; end = start + T)",
+             f"{'strategy':<11} {'n':>4}  {'T median':>9} {'T p95':>7} {'T bias':>7}  "
+             f"{'start median':>12} {'start p95':>9} {'start bias':>10}  {'end median':>10} {'end bias':>8}"]
     for st, d in seg["summary"].items():
-        lines.append(f"{st:<9} {d['T']['n']:>4}  {d['T']['median_abs_s']:>9.3f} {d['T']['p95_abs_s']:>7.3f} "
-                     f"{d['T']['mean_signed_s']:>+7.3f}  {d['start']['median_abs_s']:>12.3f} "
-                     f"{d['start']['p95_abs_s']:>9.3f} {d['start']['mean_signed_s']:>+10.3f}")
+        e = d.get("end", {"median_abs_s": float("nan"), "median_signed_s": float("nan")})
+        lines.append(f"{st:<11} {d['T']['n']:>4}  {d['T']['median_abs_s']:>9.3f} {d['T']['p95_abs_s']:>7.3f} "
+                     f"{d['T']['median_signed_s']:>+7.3f}  {d['start']['median_abs_s']:>12.3f} "
+                     f"{d['start']['p95_abs_s']:>9.3f} {d['start']['median_signed_s']:>+10.3f}  "
+                     f"{e['median_abs_s']:>10.3f} {e['median_signed_s']:>+8.3f}")
     return "\n".join(lines) + "\n"
 
 

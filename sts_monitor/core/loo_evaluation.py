@@ -243,18 +243,25 @@ def _lp(center: FloatArray, generators: FloatArray, point: FloatArray) -> float:
     return float("inf") if lam <= 0.0 else 1.0 / lam
 
 
+def _paper_lp(center: FloatArray, generators: FloatArray, point: FloatArray) -> float:
+    """Eq. (2.16) as the paper writes it (``min t s.t. G b = y, |b_i| <= t``), by HiGHS."""
+    from sts_monitor.core.zonotope import Zonotope
+
+    return float(Zonotope(center, generators).drop_zero_generators().gauge_lp(point))
+
+
 def tight_bounds(centers: FloatArray, generators: FloatArray, points: FloatArray,
-                 thresholds: tuple[float, ...] = DILATIONS) -> tuple[FloatArray, FloatArray]:
+                 thresholds: tuple[float, ...] = DILATIONS, refine_iter: int = 12) -> tuple[FloatArray, FloatArray]:
     """:func:`gauge_bounds`, then :func:`refine_gauge` on the pairs that straddle a threshold."""
     lo, up, dirs = gauge_bounds(centers, generators, points, thresholds, return_directions=True)
     thr = np.asarray(thresholds)
     for i in np.flatnonzero(_straddles(lo, up, thr)):
-        lo[i], up[i] = refine_gauge(centers[i], generators[i], points[i], dirs[i], lo[i], up[i])
+        lo[i], up[i] = refine_gauge(centers[i], generators[i], points[i], dirs[i], lo[i], up[i], max_iter=refine_iter)
     return lo, up
 
 
 def decide(centers: FloatArray, generators: FloatArray, points: FloatArray, threshold: float,
-           lo: FloatArray, up: FloatArray, cache: dict[int, float]) -> tuple[FloatArray, int]:
+           lo: FloatArray, up: FloatArray, cache: dict[int, float], lp: Any = None) -> tuple[FloatArray, int]:
     """Per-step gauges that decide "does the trajectory leave ``threshold``?" exactly, with as few LPs
     as possible: none if some step is surely outside or all are surely inside; otherwise the
     undecided steps in time order until the first exit. ``cache`` holds LP optima by step.
@@ -271,7 +278,7 @@ def decide(centers: FloatArray, generators: FloatArray, points: FloatArray, thre
     n_new = 0
     for i in np.flatnonzero((lo <= threshold) & (up > threshold) & (up - lo > 1e-9)):
         if i not in cache:
-            cache[i] = _lp(centers[i], generators[i], points[i])
+            cache[i] = (lp or _lp)(centers[i], generators[i], points[i])
             n_new += 1
         val[i] = cache[i]
         if val[i] > threshold:
@@ -399,7 +406,8 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
     """Check one trial against one basin at every dilation.
 
     ``method``: ``"fast"`` (:func:`decide_trajectory`), ``"bounds"`` (the former path: every
-    undecided step refined, then :func:`decide`) or ``"lp"`` (the reference: the LP of eq. 2.16
+    undecided step refined, then :func:`decide`), ``"baseline"`` (that path with the paper's LP
+    form, as before the scaled LP: the bench's baseline) or ``"lp"`` (the reference: the LP of eq. 2.16
     as the paper writes it, :meth:`Zonotope.gauge_lp`, at every checked step). All three give the same predictions; ``max_gauge`` and the first exit
     are exact only with ``"lp"`` (the others report bounds on the correct side of each threshold).
     """
@@ -425,21 +433,19 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
         C, G, X = basin.centers[steps], basin.generators[steps], x[steps]
         if method == "fast":
             vals, n_lp = decide_trajectory(C, G, X, dilations)
-        elif method == "bounds":
+        elif method in ("bounds", "baseline"):
             lo, up = tight_bounds(C, G, X, dilations)
             cache: dict[int, float] = {}
+            lp = _paper_lp if method == "baseline" else None
             for s in dilations:
-                vals[float(s)], n_new = decide(C, G, X, s, lo, up, cache)
+                vals[float(s)], n_new = decide(C, G, X, s, lo, up, cache, lp)
                 n_lp += n_new
         elif method == "lp":
-            from sts_monitor.core.zonotope import Zonotope
-
-            exact = np.array([float(Zonotope(C[i], G[i]).drop_zero_generators().gauge_lp(X[i]))
-                              for i in range(steps.size)])
+            exact = np.array([_paper_lp(C[i], G[i], X[i]) for i in range(steps.size)])
             vals = {float(s): exact for s in dilations}
             n_lp = int(steps.size)
         else:
-            raise EvaluationError(f"unknown gauge method {method!r}; use fast, bounds or lp")
+            raise EvaluationError(f"unknown gauge method {method!r}; use fast, bounds, baseline or lp")
     for s in dilations:
         beta = np.full(N_STEPS, np.nan)
         if steps.size:
