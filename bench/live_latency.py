@@ -84,13 +84,16 @@ def role_relay(which: str, executor: str = "single") -> None:
     else:
         pub = node.create_publisher(BalanceState, "/sts/balance_state", _qos_sensor())
 
+        inside: list[int] = []
+
         def cb(data: bytes) -> None:
             t0 = time.perf_counter_ns()
             m = deserialize_message(data, ComState)
             out = BalanceState()
             out.header = m.header
-            out.processing_latency = (time.perf_counter_ns() - t0) * 1e-9  # the floor of "inside"
+            out.processing_latency = (time.perf_counter_ns() - t0) * 1e-9  # the floor of the latency field
             pub.publish(out)
+            inside.append(time.perf_counter_ns() - t0)  # received -> published: the floor of "inside"
 
         node.create_subscription(ComState, "/sts/com", cb, _qos_sensor(), raw=True)
     from sts_monitor.ros.node_common import make_executor
@@ -99,6 +102,10 @@ def role_relay(which: str, executor: str = "single") -> None:
     ex.add_node(node)
     while not stop["flag"]:
         ex.spin_once(timeout_sec=0.1)
+    if which == "relay2":
+        a = np.array(inside, dtype=float) * 1e-6
+        print(json.dumps({"inside_p50_ms": float(np.percentile(a, 50)) if a.size else None,
+                          "inside_p99_ms": float(np.percentile(a, 99)) if a.size else None}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -220,7 +227,8 @@ def run_mode(mode: str, n: int, env: dict[str, str], profile: Path, work: Path, 
     me = [sys.executable, str(Path(__file__).resolve())]
     if mode.startswith("relay"):
         ex = "events" if mode == "relay_events" else "single"
-        mids = [subprocess.Popen(me + ["relay1", ex], env=env), subprocess.Popen(me + ["relay2", ex], env=env)]
+        mids = [subprocess.Popen(me + ["relay1", ex], env=env),
+                subprocess.Popen(me + ["relay2", ex], env=env, stdout=subprocess.PIPE, text=True)]
         n_subs = 1
     else:
         cfg = REPO / "config"
@@ -250,10 +258,16 @@ def run_mode(mode: str, n: int, env: dict[str, str], profile: Path, work: Path, 
             p.wait(timeout=20)
         except subprocess.TimeoutExpired:
             p.kill()
+    relay_inside: dict = {}
+    if mode.startswith("relay") and mids[1].stdout is not None:
+        lines = mids[1].stdout.read().strip().splitlines()
+        relay_inside = json.loads(lines[-1]) if lines else {}
     cpu = sum(b - a for a, b in zip(cpu0, cpu1))
     res = {"mode": mode, "published": pub_out["published"], "publish_rate_hz": pub_out["rate_hz"],
            "received": sub_out["received"], "e2e_p50_ms": sub_out["e2e_p50_ms"], "e2e_p99_ms": sub_out["e2e_p99_ms"],
            "cpu_s_per_msg": cpu / max(1, pub_out["published"]), "cpu_s": cpu}
+    if relay_inside:
+        res.update({"internal_p50_ms": relay_inside["inside_p50_ms"], "internal_p99_ms": relay_inside["inside_p99_ms"]})
     res.update({"latency_field_p50_ms": sub_out["proc_field_p50_ms"],
                 "latency_field_p99_ms": sub_out["proc_field_p99_ms"]})
     if mode == "ours":
@@ -348,8 +362,8 @@ def main() -> None:
                   f"e2e p50 {res['e2e_p50_ms']:.3f} ms p99 {res['e2e_p99_ms']:.3f} ms, "
                   f"CPU {1e6 * res['cpu_s_per_msg']:.0f} us/msg, callback (BalanceState.processing_latency) "
                   f"p50 {res['latency_field_p50_ms']:.3f} p99 {res['latency_field_p99_ms']:.3f} ms"
-                  + (f", inside monitor p50 {res['internal_p50_ms']:.3f} ms p99 {res['internal_p99_ms']:.3f} ms"
-                     if mode == "ours" else ""), flush=True)
+                  + (f", inside (received -> published) p50 {res['internal_p50_ms']:.3f} ms p99 {res['internal_p99_ms']:.3f} ms"
+                     if res.get("internal_p50_ms") is not None else ""), flush=True)
 
     def med(mode: str, key: str) -> float:
         return float(np.median([r[key] for r in runs if r["mode"] == mode]))
@@ -359,6 +373,7 @@ def main() -> None:
            "e2e_p50_ms": med("ours", "e2e_p50_ms"), "e2e_p99_ms": med("ours", "e2e_p99_ms"),
            "relay_e2e_p50_ms": med("relay", "e2e_p50_ms"), "relay_e2e_p99_ms": med("relay", "e2e_p99_ms"),
            "cpu_us_per_msg": 1e6 * med("ours", "cpu_s_per_msg"), "relay_cpu_us_per_msg": 1e6 * med("relay", "cpu_s_per_msg"),
+           "relay_internal_p50_ms": med("relay", "internal_p50_ms"), "relay_internal_p99_ms": med("relay", "internal_p99_ms"),
            "latency_field_p50_ms": med("ours", "latency_field_p50_ms"),
            "latency_field_p99_ms": med("ours", "latency_field_p99_ms"),
            "relay_latency_field_p50_ms": med("relay", "latency_field_p50_ms"),
@@ -369,6 +384,8 @@ def main() -> None:
         out.update({"relay_events_e2e_p50_ms": med("relay_events", "e2e_p50_ms"),
                     "relay_events_e2e_p99_ms": med("relay_events", "e2e_p99_ms"),
                     "relay_events_cpu_us_per_msg": 1e6 * med("relay_events", "cpu_s_per_msg"),
+                    "relay_events_internal_p50_ms": med("relay_events", "internal_p50_ms"),
+                    "relay_events_internal_p99_ms": med("relay_events", "internal_p99_ms"),
                     "relay_events_latency_field_p50_ms": med("relay_events", "latency_field_p50_ms"),
                     "relay_events_latency_field_p99_ms": med("relay_events", "latency_field_p99_ms")})
     out["node_executor"] = os.environ.get("STS_MONITOR_EXECUTOR", "events")
