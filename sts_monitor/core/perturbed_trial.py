@@ -68,17 +68,23 @@ class ControllerGains:
 
 @dataclass(frozen=True)
 class OutcomeRules:
-    """Thresholds of the outcome detection."""
+    """Thresholds of the outcome detection.
 
-    tip_impulse: float = 0.012  # leaky tipping impulse per kg (over the toes) that forces a step [N m s/kg]
-    heel_impulse: float = 0.012  # the same backwards, over the heels [N m s/kg]
+    Tuned (``sts-monitor simulate --seed 4 --subjects 3``, nominal cache v6) so that failure rates
+    per force level approach Holmes Table 3 (low 10 %, medium 33 %, high 57 % of pulls; 39 % of
+    failures sits): the tipping impulses separate the levels' distributions of the leaky
+    integrals, ``xcom_margin`` and ``sit_back_height`` split backward losses into sits and steps.
+    """
+
+    tip_impulse: float = 0.024  # leaky tipping impulse per kg (over the toes) that forces a step [N m s/kg]
+    heel_impulse: float = 0.040  # the same backwards, over the heels [N m s/kg]
     slip_impulse: float = 0.05  # leaky sliding impulse per kg (= velocity) that forces a step [m/s]
     leak: float = 0.3  # time constant of the leaky integrals (recovery by ankle/hip strategy) [s]
-    sit_back_height: float = 0.32  # balance lost backwards with the hip this close to its seated height -> sit [m]
+    sit_back_height: float = 0.38  # balance lost backwards with the hip this close to its seated height -> sit [m]
     step_delay: float = 0.15  # loss of equilibrium -> toe marker 0.0762 m away [s]
     sit_velocity: float = 0.02  # both CoM velocity components below -this [m/s]
     sit_hold: float = 0.02  # ... for this long (a sustained move back towards the seat) [s]
-    xcom_margin: float = 0.01  # extrapolated CoM this far beyond the toes / behind the heels -> balance lost [m]
+    xcom_margin: float = 0.012  # extrapolated CoM this far beyond the toes / behind the heels -> balance lost [m]
     sit_seat_load: float = 0.05  # seat reloaded with this fraction of body weight after seat-off = back on the seat
     tip_tolerance: float = 0.005  # CoP this far beyond the support still counts as rocking [m]
     after_failure: float = 1.0  # recording continues this long after a failure [s]

@@ -10,8 +10,9 @@ Trial tempo: each trial stretches the subject's optimised motion of its strategy
 log-normal factor of mean 1 whose sigma (``TEMPO_SIGMA``) is derived from Table 1's spread of the
 trial time: its coefficient of variation c = SD/mean (N 0.18, MT 0.19, QS 0.40) is a log-normal
 sigma sqrt(ln(1 + c^2)) of 0.18 / 0.18 / 0.38. Part of Table 1's SD is between subjects, which our
-subjects' different optimised motions supply, so the within-subject sigma is N and MT 0.12, QS
-0.30; the factor is clipped to [0.8, 1.6]: time-scaling an optimised motion by less than ~0.85
+subjects' different optimised motions supply, so the within-subject sigma is set (seed 4, 3
+subjects, nominal cache v6) so that the session's coefficient of variation matches: N 0.12, MT
+0.15, QS 0.38; the factor is clipped to [0.8, 1.6]: time-scaling an optimised motion by less than ~0.85
 needs more torque than a strength-limited subject has, and such nominal trials stepped or sat.
 Durations and accelerations come from the optimisation and are compared with Table 1 (N 1.25 s,
 MT 1.13 s, QS 2.23 s) rather than forced to it: forcing them stretched some subjects' motions so
@@ -38,7 +39,7 @@ TABLE1_TRIAL_TIME: dict[str, tuple[float, float]] = {"N": (1.25, 0.23), "MT": (1
 TABLE1_PERT_ONSET: dict[str, tuple[float, float]] = {"N": (0.50, 0.10), "MT": (0.47, 0.11), "QS": (0.51, 0.17)}
 SEAT_HEIGHTS: tuple[float, ...] = (0.42, 0.46, 0.51)
 #: Log-normal sigma of the trial-to-trial tempo factor per strategy.
-TEMPO_SIGMA: dict[str, float] = {"N": 0.12, "MT": 0.12, "QS": 0.30}
+TEMPO_SIGMA: dict[str, float] = {"N": 0.12, "MT": 0.15, "QS": 0.38}
 TEMPO_RANGE: tuple[float, float] = (0.8, 1.6)
 
 
