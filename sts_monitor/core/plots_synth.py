@@ -93,15 +93,22 @@ def plot_session(session: "object", out: Path | str) -> None:
     levels = ["nominal", "foot_shift", "low", "medium", "high"]
     w = 0.8 / max(len(strategies), 1)
     for i, st in enumerate(strategies):
-        fr = []
+        steps, sits = [], []
         for lv in levels:
             sel = [t for t in session.trials if t.plan.strategy == st and (t.plan.level or t.plan.condition) == lv]
-            fr.append(np.mean([t.result.outcome != "success" for t in sel]) if sel else np.nan)
-        axes[0].bar(np.arange(len(levels)) + i * w, fr, w, label=st)
+            steps.append(np.mean([t.result.outcome == "step" for t in sel]) if sel else np.nan)
+            sits.append(np.mean([t.result.outcome == "sit" for t in sel]) if sel else np.nan)
+        x = np.arange(len(levels)) + i * w
+        bars = axes[0].bar(x, steps, w, label=f"{st} step")
+        axes[0].bar(x, sits, w, bottom=np.nan_to_num(steps), color=bars[0].get_facecolor(), alpha=0.45,
+                    hatch="//", label=f"{st} sit")
+    # Holmes et al. 2020 Table 3: failed pulls per force level, all strategies (20/196, 65/197, 113/198)
+    holmes = {"low": 20 / 196, "medium": 65 / 197, "high": 113 / 198}
+    xs = [levels.index(lv) + 0.4 - w / 2 for lv in holmes]
+    axes[0].scatter(xs, list(holmes.values()), marker="*", s=120, c="r", zorder=3, label="Holmes 2020")
     axes[0].set_xticks(np.arange(len(levels)) + 0.4 - w / 2, levels)
-    axes[0].set_ylabel("fraction failed (step or sit)")
-    axes[0].axhline(0.5, color="k", lw=0.5, ls="--")
-    axes[0].legend()
+    axes[0].set_ylabel("fraction failed (step / sit hatched)")
+    axes[0].legend(fontsize=7, ncol=2)
     times, amin, amax = [], [], []
     for st in strategies:
         ok = [t for t in session.trials if t.plan.strategy == st and t.result.outcome == "success"]
