@@ -245,9 +245,58 @@ def _decode_slow(msgtype: str, raw: list[bytes]) -> dict[str, Any]:
     return out
 
 
+def _decode_grouped(msgtype: str, raw: list[bytes]) -> dict[str, Any] | None:
+    """:func:`_decode_fast` on groups of same-layout messages (a session bag holds several
+    subjects, whose subject strings differ), merged back in the original message order.
+    None if some group cannot be decoded fast."""
+    if not raw:
+        return None
+    lengths = np.fromiter((len(r) for r in raw), dtype=np.int64, count=len(raw))
+    parts: list[tuple[NDArray[np.intp], dict[str, Any]]] = []
+    for L in np.unique(lengths):
+        ids = np.flatnonzero(lengths == L)
+        while ids.size:
+            first = raw[ids[0]]
+            if first[:2] != b"\x00\x01" or L < 12:
+                return None
+            lay = _layout(msgtype, first)
+            head = np.frombuffer(b"".join(raw[i][12:lay["prefix"]] for i in ids), dtype=np.uint8)
+            head = head.reshape(ids.size, -1)
+            same = np.all(head == head[0], axis=1) if head.shape[1] else np.ones(ids.size, dtype=bool)
+            part = _decode_fast(msgtype, [raw[i] for i in ids[same]])
+            if part is None:
+                return None
+            parts.append((ids[same], part))
+            ids = ids[~same]
+        if len(parts) > 1000:
+            return None  # no common layouts: not worth it
+    n = len(raw)
+    out: dict[str, Any] = {"stamp": np.empty(n, dtype=np.int64)}
+    if msgtype.endswith("MarkerSet"):
+        lists = [p["names"] for _, p in parts]
+        names = list(lists[0]) if all(nm == lists[0] for nm in lists) else sorted({x for nm in lists for x in nm})
+        out.update(names=names, pos=np.full((n, len(names), 3), np.nan), vis=np.zeros((n, len(names)), dtype=bool))
+    for ids, p in parts:
+        out["stamp"][ids] = p["stamp"]
+        if msgtype.endswith("MarkerSet"):
+            cols = [out["names"].index(x) for x in p["names"]]
+            out["pos"][np.ix_(ids, cols)] = p["pos"]
+            out["vis"][np.ix_(ids, cols)] = p["vis"]
+        else:
+            for k, v in p.items():
+                if k == "stamp":
+                    continue
+                if k not in out:
+                    out[k] = np.empty((n,) + v.shape[1:], dtype=v.dtype)
+                out[k][ids] = v
+    return out
+
+
 def _decode(msgtype: str, raw: list[bytes]) -> dict[str, Any]:
     try:
         fast = _decode_fast(msgtype, raw)
+        if fast is None:
+            fast = _decode_grouped(msgtype, raw)
     except (ValueError, IndexError):
         fast = None
     out = fast if fast is not None else _decode_slow(msgtype, raw)

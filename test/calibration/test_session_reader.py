@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from sts_monitor.io.labels import LabelError, read_labels_csv, write_labels_csv
-from sts_monitor.io.session_reader import (_decode_fast, _decode_slow, read_bag, read_session, subject_parameters,
-                                           trial_input)
+from sts_monitor.io.session_reader import (_decode, _decode_fast, _decode_grouped, _decode_slow, read_bag, read_session,
+                                           subject_parameters, trial_input)
 
 
 def test_trials_windows_and_labels(small_session):
@@ -39,6 +39,33 @@ def test_fast_decoding_equals_rosbags(small_session):
     np.testing.assert_array_equal(fast["pos"], slow["pos"][:, order])
     f2, s2 = _decode_fast("geometry_msgs/msg/WrenchStamped", rawc), _decode_slow("geometry_msgs/msg/WrenchStamped", rawc)
     np.testing.assert_array_equal(f2["force"], s2["force"])
+
+
+def test_grouped_fast_decoding_of_several_subjects_equals_rosbags():
+    # a session bag holds several subjects: their subject strings (and here the marker order and
+    # count) differ, so no single layout fits all messages; each layout group is decoded fast
+    from sts_monitor.io.bags import get_typestore, header, new_msg, point
+
+    store = get_typestore()
+    raw = []
+    rng = np.random.default_rng(1)
+    for i in range(60):
+        subject, names = [("S01", ["toe", "heel", "hip"]), ("S10", ["hip", "toe"]), ("SUBJ3", ["toe", "heel", "hip"])][i % 3]
+        ns = 1_000_000_000 + (59 - i) * 8_333_333  # stamps out of order
+        msg = new_msg("sts_monitor_msgs/msg/MarkerSet", header=header(ns), subject=subject, names=names,
+                      positions=[point(*rng.normal(size=3)) for _ in names],
+                      visible=np.array([bool(rng.integers(2)) for _ in names]))
+        raw.append(bytes(store.serialize_cdr(msg, "sts_monitor_msgs/msg/MarkerSet")))
+    assert _decode_fast("sts_monitor_msgs/msg/MarkerSet", raw) is None
+    grouped = _decode_grouped("sts_monitor_msgs/msg/MarkerSet", raw)
+    slow = _decode_slow("sts_monitor_msgs/msg/MarkerSet", raw)
+    assert grouped is not None and sorted(grouped["names"]) == slow["names"]
+    order = [grouped["names"].index(n) for n in slow["names"]]
+    np.testing.assert_array_equal(grouped["stamp"], slow["stamp"])
+    np.testing.assert_array_equal(grouped["pos"][:, order], slow["pos"])  # NaN where a subject lacks a marker
+    np.testing.assert_array_equal(grouped["vis"][:, order], slow["vis"])
+    both = _decode("sts_monitor_msgs/msg/MarkerSet", raw)
+    assert np.all(np.diff(both["stamp"]) >= 0)
 
 
 def test_missing_topics_are_named(bad_session):
