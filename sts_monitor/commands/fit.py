@@ -55,7 +55,7 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
                    help="CoM from the markers (default) or the recorded /sts/com topic")
     p.add_argument("--com-model", choices=("holmes3", "penacabra5"), default="holmes3",
                    help="segment model for the marker CoM (default holmes3, Holmes 2020 §2.1.2)")
-    p.add_argument("--anthropometrics", choices=("deleva", "winter"), default="deleva",
+    p.add_argument("--anthropometrics", choices=("deleva", "winter", "pavol"), default="deleva",
                    help="segment table (default de Leva 1996)")
     p.add_argument("--max-gap", type=float, default=None, help="longest marker gap to fill [s] (default 0.25)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2, both cores)")
@@ -135,6 +135,9 @@ def load_session(args: argparse.Namespace) -> SessionData:
 
     if not args.bags:
         raise CommandError("give at least one bag folder (or a folder of bags)")
+    if args.anthropometrics == "pavol" and args.com_source == "markers" and args.com_model != "penacabra5":
+        raise CommandError("--anthropometrics pavol gives segment masses only (Pavol et al. 2002); use it with "
+                           "--com-model penacabra5, whose segment CoMs are midpoints")
     progress = not args.quiet
     workers = max(1, int(args.workers))
     data = SessionData()

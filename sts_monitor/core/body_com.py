@@ -22,9 +22,16 @@ Tables
     de Leva (1996) Table 4 (from :mod:`sts_monitor.core.anthropometrics`, sex-specific); the HAT
     is assembled from trunk (hip → shoulder), head (shoulder → vertex) and crossed arms.
 
-Pavol et al. (2002), the older-adult table that Pena Cabra used for mass fractions, is *not*
-shipped: its values were not available to us when this was written. Pass your own fractions with
-:func:`custom_table` (e.g. Pavol's) if you have them.
+``pavol``
+    Pavol, Owings & Grabiner (2002), older adults (the table Pena Cabra used for mass fractions):
+    segment masses in percent of body mass, sex-specific, for ``penacabra5`` only (whose segment
+    CoMs are midpoints, so only masses are needed): head = head-neck, trunk = thorax-abdomen +
+    pelvis (arms omitted as in the model), thigh, shank (Pavol's "leg"), foot. The values are the
+    "original" columns of ``data/pavol2002.csv`` in the public repository wspr/body-segment-param
+    (W. Robertson, commit 47d4cf932faf14884a720f8e133a6656830c189f), a transcription of the
+    paper's table that we could not check against the paper itself. CoM positions of that table
+    were not available, so ``holmes3`` with ``pavol`` is refused; :func:`custom_table` takes a
+    full table if you have one.
 
 References
 ----------
@@ -49,7 +56,21 @@ FloatArray = NDArray[np.float64]
 
 MARKERS: tuple[str, ...] = ("toe", "heel", "ankle", "knee", "hip", "shoulder", "head")
 MODELS: tuple[str, ...] = ("holmes3", "penacabra5")
-TABLES: tuple[str, ...] = ("winter", "deleva")
+TABLES: tuple[str, ...] = ("winter", "deleva", "pavol")
+
+#: Pavol et al. (2002) segment masses [% of body mass], (male, female); source: see the module
+#: docstring (wspr/body-segment-param, data/pavol2002.csv, "original" columns).
+PAVOL_2002_MASS_PERCENT: dict[str, tuple[float, float]] = {
+    "headneck": (6.62, 7.39),
+    "thoraxabdo": (32.53, 29.15),
+    "pelvis": (16.18, 18.71),
+    "upper_arm": (2.99, 3.01),
+    "forearm": (1.75, 1.41),
+    "hand": (0.65, 0.54),
+    "thigh": (11.27, 11.62),
+    "leg": (4.41, 4.56),
+    "foot": (1.27, 1.23),
+}
 
 #: Gaps up to this long are bridged by cubic interpolation [s]; longer ones invalidate samples.
 MAX_GAP_S = 0.25
@@ -117,14 +138,19 @@ def segment_table(model: str = "holmes3", table: str = "deleva", sex: str = "M")
     Parameters
     ----------
     model : {"holmes3", "penacabra5"}
-    table : {"winter", "deleva"}
+    table : {"winter", "deleva", "pavol"}
+        ``pavol`` (mass fractions only) with ``penacabra5`` only.
     sex : {"F", "M"}
-        Used by de Leva's table only.
+        Used by de Leva's and Pavol's tables.
     """
     if model not in MODELS:
         raise BodyComError(f"unknown CoM model {model!r}; expected one of {MODELS}")
     if table not in TABLES:
         raise BodyComError(f"unknown anthropometric table {table!r}; expected one of {TABLES}")
+    if table == "pavol" and model != "penacabra5":
+        raise BodyComError(f"the Pavol et al. (2002) table available here gives segment masses only, but model "
+                           f"{model!r} also needs segment CoM positions; use --com-model penacabra5 (midpoint "
+                           "CoMs) or pass a full table with custom_table")
     if model == "holmes3":
         if table == "winter":
             # Winter Table 4.1: leg 0.0465 (CoM 0.433 from the knee), thigh 0.100 (0.433 from the hip),
@@ -147,6 +173,13 @@ def segment_table(model: str = "holmes3", table: str = "deleva", sex: str = "M")
     # penacabra5: uniform segments (CoM at the midpoint); only the mass fractions come from a table
     if table == "winter":
         m = {"head": 0.081, "trunk": 0.497, "thigh": 0.100, "shank": 0.0465, "foot": 0.0145}
+    elif table == "pavol":
+        if sex not in ("M", "F"):
+            raise BodyComError(f"the Pavol et al. (2002) table is sex-specific: sex must be 'M' or 'F', got {sex!r}")
+        col = 0 if sex == "M" else 1
+        pv = {k: v[col] / 100.0 for k, v in PAVOL_2002_MASS_PERCENT.items()}
+        m = {"head": pv["headneck"], "trunk": pv["thoraxabdo"] + pv["pelvis"], "thigh": pv["thigh"],
+             "shank": pv["leg"], "foot": pv["foot"]}
     else:
         m = {k: anth.segment_mass_fraction(k, sex) for k in ("head", "trunk", "thigh", "shank", "foot")}
     segs = [SegmentDef("head", "shoulder", "head", m["head"], 0.5),

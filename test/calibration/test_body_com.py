@@ -83,3 +83,20 @@ def test_unknown_model_and_missing_marker_named():
     del m["knee"]
     with pytest.raises(bc.BodyComError, match="knee"):
         bc.body_com(m, bc.segment_table())
+
+
+def test_pavol_older_adult_masses_for_penacabra5_only():
+    from sts_monitor.core.body_com import BodyComError, segment_table
+
+    for sex, head, trunk in (("M", 0.0662, 0.3253 + 0.1618), ("F", 0.0739, 0.2915 + 0.1871)):
+        t = segment_table("penacabra5", "pavol", sex)
+        by = {s.name: s for s in t.segments}
+        assert by["head"].mass_fraction == pytest.approx(head)
+        assert by["trunk"].mass_fraction == pytest.approx(trunk)
+        assert all(s.com_fraction == 0.5 for s in t.segments)
+        # arms omitted as in the model: the five segments (legs doubled) carry ~90 % of the mass
+        assert 0.85 < t.total_fraction < 0.95
+    with pytest.raises(BodyComError, match="masses only.*penacabra5"):
+        segment_table("holmes3", "pavol", "M")
+    with pytest.raises(BodyComError, match="sex-specific"):
+        segment_table("penacabra5", "pavol", "X")
