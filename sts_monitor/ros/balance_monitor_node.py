@@ -7,7 +7,8 @@ uses) and its judgement is published at once:
 * ``/sts/alert`` (RiskAlert on a level change; reliable, transient local, depth 10);
 * ``/sts/trial_events`` (TrialEvent; reliable, depth 50);
 * ``/diagnostics`` (DiagnosticArray at ``diagnostics_period``: input rate, drops and their
-  causes, latency message received → BalanceState published (p50/p99/max), profile in use).
+  causes, latency message received → BalanceState published (p50/p99 of the last 8192, max since
+  start), profile in use).
 
 Inputs use sensor-data QoS by default (best effort, keep last); ``input_reliability: reliable``
 makes them lossless for recordings and tests. Services: ``~/load_profile``

@@ -8,7 +8,6 @@ import os
 import signal
 import sys
 import time
-from collections import deque
 from typing import Any, Callable
 
 import numpy as np
@@ -47,19 +46,34 @@ def declare(node: Node, name: str, default: Any, description: str, lo: float | N
 
 
 class LatencyStats:
-    """Recent processing latencies [s] (bounded), with percentiles for /diagnostics."""
+    """The most recent ``n`` processing latencies [s] in a preallocated ring, with percentiles for
+    /diagnostics, and the maximum since start.
 
-    def __init__(self, n: int = 50000) -> None:
-        self.values: deque[float] = deque(maxlen=n)
+    A ring of 8192 (17 s at 480 Hz) rather than a long deque: the percentiles run in the executor
+    thread once per diagnostics period, and sorting 50 000 values there (about 5 ms) held up the next
+    few samples every second.
+    """
+
+    def __init__(self, n: int = 8192) -> None:
+        self._buf = np.zeros(max(1, int(n)))
+        self._n = 0
+        self._max = float("nan")
 
     def add(self, v: float) -> None:
-        self.values.append(v)
+        self._buf[self._n % len(self._buf)] = v
+        self._n += 1
+        if not v <= self._max:  # also replaces the initial NaN
+            self._max = v
+
+    def __len__(self) -> int:
+        return min(self._n, len(self._buf))
 
     def percentiles(self) -> tuple[float, float, float]:
-        if not self.values:
+        """(p50, p99) of the recent values and the maximum since start; NaN before the first value."""
+        if self._n == 0:
             return float("nan"), float("nan"), float("nan")
-        a = np.fromiter(self.values, dtype=float)
-        return float(np.percentile(a, 50)), float(np.percentile(a, 99)), float(a.max())
+        p50, p99 = np.percentile(self._buf[:len(self)], [50, 99])
+        return float(p50), float(p99), float(self._max)
 
 
 def diag_status(name: str, hardware_id: str, level: int, message: str, values: dict[str, Any]) -> DiagnosticStatus:
