@@ -2,7 +2,9 @@
 
 The three-link model (feet fixed) follows an optimised motion with a joint-space controller:
 feed-forward moments from inverse dynamics of the (time-scaled) reference plus proportional-
-derivative feedback, saturated at the subject's strength limits. A cable pull at the waist
+derivative feedback and an ankle balance term on the CoM error (an ankle strategy; without it the
+joint PD is weaker than gravity's toppling stiffness m g h and a standing subject falls slowly
+backwards), saturated at the subject's strength limits. A cable pull at the waist
 (Holmes et al. 2020 App. A) perturbs it. Outcomes come from the simulation itself:
 
 * step: after seat-off the feet could no longer stay put. The foot's static-equilibrium errors
