@@ -38,10 +38,13 @@ How the paper's requirements are met:
 Strategies (Holmes et al. 2020 §2.1.1 name them; this is how each is produced here):
 
 * ``N`` natural: eq. 6 alone.
-* ``MT`` momentum-transfer: eq. 6 plus a hurry term ``w_mt * m g l * integral s (1 - s) dt`` (``s``
-  the fraction of the hip rise completed): time spent half-risen costs, so the trunk flexes fast
-  and the body is carried off the seat by its momentum; shorter trials and larger horizontal CoM
-  accelerations than N.
+* ``MT`` momentum-transfer: eq. 6 as for N, with the routine allowed one more elevation
+  (:data:`EXTRA_DEGREE`). Eq. 5 keeps falling with the degree towards a faster rise with a
+  faster trunk flexion and a larger forward CoM acceleration before seat-off, i.e. the body is
+  carried off the seat by its momentum; the degree that reproduces the natural speed (N) is
+  lifted by one. (A hurry term ``integral s (1 - s) dt`` on the hip rise, used before, lengthened
+  the event-defined duration instead: it delayed and flattened the trunk lean.) Seed-2026 S01
+  (1.71 m, 63 kg, 42 cm): N 1.77 s, a_x [-1.39, 1.67] m/s^2; MT 1.38 s, [-1.57, 2.26].
 * ``QS`` quasi-static: eq. 6 plus a CoM-acceleration cost ``w_acc * m^2 * integral |a_com|^2 dt``
   and the hard constraint that the horizontal CoM lies over the base of support (between heel
   and ball of the foot, with a margin) whenever the seat carries less than 20 % of body weight,
@@ -98,7 +101,8 @@ class CostWeights:
 
     Eq. 4 is reported with these weights; at a feasible optimum it is zero because the errors
     are hard constraints (see the module docstring). The strategy terms are dimensionless
-    multipliers: ``hurry`` of ``(m g l_leg)^2 * integral s (1 - s) dt`` (MT), ``accel`` of
+    multipliers: ``hurry`` of ``(m g l_leg)^2 * integral s (1 - s) dt`` (unused by the three
+    strategies, kept for experiments), ``accel`` of
     ``m^2 * integral |a_com|^2 dt`` (QS), both in the units of eq. 5; ``static`` switches on the QS
     balance constraint.
     """
@@ -112,12 +116,16 @@ class CostWeights:
     static: bool = False  # QS: CoM over the feet once the seat is unloaded (hard constraint)
 
 
+#: Extra degree elevations per strategy beyond ``max_degree`` (see the module docstring: MT).
+EXTRA_DEGREE: dict[str, int] = {"N": 0, "MT": 1, "QS": 0}
+
+
 def strategy_weights(strategy: str) -> CostWeights:
     """Cost weights producing a strategy (see the module docstring)."""
     if strategy == "N":
         return CostWeights()
     if strategy == "MT":
-        return CostWeights(hurry=0.3)
+        return CostWeights()
     if strategy == "QS":
         return CostWeights(accel=2.0, static=True)
     raise OptimizationError(f"unknown strategy {strategy!r}; expected one of {STRATEGIES}")
@@ -561,6 +569,7 @@ def optimize_sts(
         ``history[-1].feasible`` tells whether the best pass satisfies eqs. 8-11.
     """
     weights = strategy_weights(strategy)
+    max_degree = max_degree + EXTRA_DEGREE[strategy]
     paths = _prepare(body, seat_height, foot_shift, start, initial_duration)
     t = np.arange(0.0, mot.WINDOW + 0.0025, 0.005)
     init_dur = mot.motion_events(mot.evaluate_motion(body, paths, t), body.ankle_height).duration
