@@ -160,14 +160,18 @@ def make_cached_provider(cache_dir: Path | None, max_degree: int, config=None, w
         warm_needed = [(s, st) for st in config.strategies for s in subjects[1:] if load(s, st) is None]
         if not cold and not warm_needed:
             return
+        def warm_jobs(strats):
+            return [(s, st, max_degree, dict(memory[key_of(ref, st)], body=(ref.sex, ref.height, ref.mass, ref.strength)))
+                    for s, st in warm_needed if st in strats]
+
         with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
-            for job, d in zip(cold, pool.map(_optimise_job, cold)):
+            # first the missing templates together with the warm starts whose template is cached
+            ready = [st for st in config.strategies if all(j[1] != st for j in cold)]
+            first = cold + warm_jobs(ready)
+            for job, d in zip(first, pool.map(_optimise_job, first)):
                 store(key_of(job[0], job[1]), d)
-            warm = []
-            for s, st in warm_needed:
-                t = memory[key_of(ref, st)]
-                warm.append((s, st, max_degree, dict(t, body=(ref.sex, ref.height, ref.mass, ref.strength))))
-            for job, d in zip(warm, pool.map(_optimise_job, warm)):
+            rest = warm_jobs([j[1] for j in cold])
+            for job, d in zip(rest, pool.map(_optimise_job, rest)):
                 store(key_of(job[0], job[1]), d)
 
     state = {"prefetched": config is None}
