@@ -420,7 +420,11 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
 
     x = tr.states[:N_STEPS]
     tk = np.arange(N_STEPS) / N_STEPS
-    start = 0.0 if not np.isfinite(tr.pert_norm) else tr.pert_norm
+    # a pull that began before the segmented start (still seated): every basin step follows it
+    pert = float(tr.pert_norm) if np.isfinite(tr.pert_norm) else float("nan")
+    if np.isfinite(pert) and pert < 0.0:
+        pert = 0.0
+    start = 0.0 if not np.isfinite(pert) else pert
     # a failed trial whose recording ends before t_f is checked up to the end of the recording
     tf = float(np.nanmin([tr.step_norm, tr.sit_norm, tr.record_end_norm, np.inf]))
     tf = float("nan") if not np.isfinite(tf) else tf
@@ -450,7 +454,7 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
         beta = np.full(N_STEPS, np.nan)
         if steps.size:
             beta[steps] = vals[float(s)]
-        chk = check_trajectory(lambda k, _x, s=s: float(beta[k] / s), np.nan_to_num(x), tr.pert_norm, tf, None)
+        chk = check_trajectory(lambda k, _x, s=s: float(beta[k] / s), np.nan_to_num(x), pert, tf, None)
         out.append(TrialResult(tr.trial_id, tr.subject, tr.strategy, tr.condition, tr.outcome, tr.force_level,
                                name, s, chk.prediction, chk.max_gauge, chk.max_gauge_percent,
                                chk.first_exit_percent, int(chk.checked_steps.size), n_lp))

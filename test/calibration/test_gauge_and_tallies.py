@@ -89,6 +89,20 @@ def test_trajectory_decisions_match_one_lp_per_step():
     assert all(0 < k < n_traj for k in exits.values()), exits
 
 
+def test_pull_before_the_segmented_start_checks_every_step():
+    from types import SimpleNamespace
+
+    from sts_monitor.core.loo_evaluation import EvalTrial, _check
+
+    basin = SimpleNamespace(centers=np.zeros((200, 4)), generators=np.tile(np.eye(4)[None], (200, 1, 1)))
+    x = np.zeros((201, 4))
+    x[150] = [0.0, 2.0, 0.0, 0.0]  # leaves the unit box at 75 %STS
+    tr = EvalTrial("t", "S01", "N", "pull", "success", "low", x, np.zeros((201, 2)), np.ones(201, bool), 1.2,
+                   pert_norm=-0.2, step_norm=np.nan, sit_norm=np.nan)
+    res, _, n = _check(basin, tr, "naive", (1.0,))
+    assert n == 200 and res[0].prediction == "fail" and res[0].first_exit_percent == pytest.approx(0.75)
+
+
 def _r(outcome: str, pred: str, basin: str = "inputbounds", dil: float = 1.0, st: str = "N",
        cond: str = "pull", lvl: str = "high") -> TrialResult:
     return TrialResult("t", "S01", st, cond, outcome, lvl, basin, dil, pred, 0.5, 0.5, np.nan, 10, 0)
