@@ -75,6 +75,16 @@ def test_no_bags_is_a_clear_error(tmp_path, capsys):
     assert "no rosbag2 bags" in capsys.readouterr().err
 
 
+def test_pavol_table_needs_the_midpoint_model(small_session, tmp_path, capsys):
+    rc = main(["fit", str(small_session), "--out", str(tmp_path / "o"), "--anthropometrics", "pavol", "--quiet"])
+    assert rc == 2
+    assert "--anthropometrics pavol" in capsys.readouterr().err
+    rc = main(["fit", str(small_session), "--out", str(tmp_path / "p"), "--anthropometrics", "pavol",
+               "--com-model", "penacabra5", "--basins", "naive", "--no-maps", "--workers", "1", "--quiet"])
+    assert rc == 0
+    assert load_profile(tmp_path / "p" / "S01.npz").provenance["com_model"] == "penacabra5/pavol"
+
+
 def test_fast_leave_one_out_equals_the_one_lp_per_step_reference(fitted):
     # the whole leave-one-out (fits, folds, checks at every dilation) with the fast gauges and
     # with the reference path (the LP of eq. 2.16 at every checked step) predict the same
