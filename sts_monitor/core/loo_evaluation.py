@@ -238,7 +238,9 @@ def _lp(center: FloatArray, generators: FloatArray, point: FloatArray) -> float:
     bounds[1:] = (-1.0, 1.0)
     res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(y.shape[0]), bounds=bounds, method="highs-ds")
     if res.status != 0:
-        raise EvaluationError(f"gauge LP failed: {res.message}")
+        # badly scaled sets (a blown-up basin, generators ~1e40) can make HiGHS refuse the scaled
+        # model; the paper's form then decides as before
+        return _paper_lp(center, generators, point)
     lam = -float(res.fun)
     return float("inf") if lam <= 0.0 else 1.0 / lam
 
