@@ -5,7 +5,8 @@ Markers (names of the MarkerSet contract): ``toe`` (ball of the foot / MTP), ``h
 y up; origin on the floor below the ankle at the marked foot position, so a foot shift moves the
 foot markers). When the simulated subject steps, the stepping foot's markers move by
 :data:`STEP_LENGTH` along a smooth profile so that the toe marker passes 0.0762 m (Holmes et al.
-2020 §2.1.3) exactly ``step_delay`` after balance was lost.
+2020 §2.1.3) exactly ``step_delay`` after the step starts (event ``step_start``, a reaction time
+after balance was lost).
 
 References
 ----------
@@ -58,7 +59,8 @@ def true_markers(body: tlm.ThreeLinkBody, result: TrialResult, ankle_x: float, s
     out = np.zeros((f, len(MARKER_NAMES), 2))
     foot = np.zeros((f, 2))
     if result.outcome == "step" and "balance_lost" in result.events:
-        tau = result.t - result.events["balance_lost"]
+        # the foot leaves when the step starts (a reaction time after the loss of balance)
+        tau = result.t - result.events.get("step_start", result.events["balance_lost"])
         s = _smoothstep(tau / STEP_DURATION)
         foot[:, 0] = result.step_direction * step_length(step_delay) * s
         foot[:, 1] = 0.05 * np.sin(np.pi * np.clip(tau / STEP_DURATION, 0.0, 1.0))

@@ -13,23 +13,41 @@ backwards), saturated at the subject's strength limits. A cable pull at the wais
   friction it could not supply (slip); their leaky time integrals are the angular and linear
   momentum the body would gain by tipping or sliding. Brief excursions are rocking onto the toes
   or heels (a success, Holmes §2.1.3); when the integral passes a threshold the subject steps.
-  The toe then moves; the STEP event is stamped when the toe marker has moved 0.0762 m
-  (Holmes §2.1.3), ``step_delay`` after the loss of foot equilibrium;
+  The subject reacts to the loss ``reaction_time`` later (see below); the toe then moves and
+  the STEP event is stamped when the toe marker has moved 0.0762 m (Holmes §2.1.3),
+  ``step_delay`` after the step starts;
 * sit: a subject who cannot bring the CoM over the feet while the hip is still low
-  (``sit_back_height`` above its seated height) gives up the rise: either the feet lost
-  equilibrium backwards (the heel impulse), or the extrapolated CoM ``x + v_x/omega0``
+  (``sit_back_height`` above its seated height) gives up the rise: either the feet are rolling
+  back onto the heels (the heel impulse passes ``sit_heel_impulse``: with the seat right behind,
+  sitting back needs less of a threat than a backward step), or the extrapolated CoM ``x + v_x/omega0``
   (omega0 = sqrt(g/h), Hof et al. 2005) is behind the heels with the CoM moving back, so no ankle
-  moment within the foot's support can stop it. The controller's reference then runs back to
-  the seat and the body really sits down. The outcome is a sit when, after seat-off, the
+  moment within the foot's support can stop it. Until the reaction time has passed the
+  controller keeps tracking the rise (torque-limited); then its reference slows to a halt and
+  reverses over ``reverse_time`` and runs back to the seat, and the body really sits down, so
+  the descent, and the SIT stamp, come from the dynamics. The outcome is a sit when, after seat-off, the
   subject comes back onto the seat (or gave up the rise); the SIT event is the ground-truth
   rule of Holmes §2.1.3: the CoM moves back towards the seat (v_x < 0 and v_y < 0);
 * the earlier wins. Trials of one body run as one vectorised batch (:class:`TrialStepper`).
+
+Reaction time. The loss of balance is a mechanical condition; changing the plan (stepping, or
+giving up the rise) is a voluntary response that starts only a reaction time later. Automatic
+postural responses to a support perturbation begin about 0.1 s after it (EMG onsets 90-100 ms,
+Horak & Nashner 1986); a changed motor plan needs at least a simple reaction time, about
+0.2 s for young adults (Luce 1986, ch. 2), and compensatory steps leave the floor some
+0.25-0.35 s after a perturbation (Maki & McIlroy 1997). ``OutcomeRules.reaction_time`` is the
+median; a trial may draw its own (``TrialSpec.reaction_time``, the session plan draws it
+log-normally), which spreads the failure onsets as in Holmes's trials.
 
 References
 ----------
 Holmes P.D. et al. (2020) R. Soc. Open Sci. 7:191410, §2.1.1, §2.1.3, Appendix A.
 Norman-Gerum V., McPhee J. J. Biomech. Eng., Appendix eqs. 8-10.
 Hof A.L., Gazendam M.G.J., Sinke W.E. (2005) The condition for dynamic stability. J. Biomech. 38:1-8.
+Horak F.B., Nashner L.M. (1986) Central programming of postural movements: adaptation to altered
+support-surface configurations. J. Neurophysiol. 55:1369-1381.
+Luce R.D. (1986) Response Times. Oxford University Press, ch. 2 (simple reaction times).
+Maki B.E., McIlroy W.E. (1997) The role of limb movements in maintaining upright stance: the
+"change-in-support" strategy. Phys. Ther. 77:488-507.
 """
 
 from __future__ import annotations
@@ -66,6 +84,8 @@ class ControllerGains:
     #: stable); com_kd [s] damps the CoM sway.
     com_kp: float = 1.5  # [-]
     com_kd: float = 0.45  # [s]
+    #: sensorimotor latency of the ankle balance term: it acts on the CoM error this long ago [s]
+    com_delay: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -83,10 +103,16 @@ class OutcomeRules:
     slip_impulse: float = 0.05  # leaky sliding impulse per kg (= velocity) that forces a step [m/s]
     leak: float = 0.3  # time constant of the leaky integrals (recovery by ankle/hip strategy) [s]
     sit_back_height: float = 0.38  # balance lost backwards with the hip this close to its seated height -> sit [m]
-    step_delay: float = 0.15  # loss of equilibrium -> toe marker 0.0762 m away [s]
+    step_delay: float = 0.15  # step start -> toe marker 0.0762 m away [s]
+    reaction_time: float = 0.2  # loss of balance -> the subject steps or gives up the rise (median) [s]
+    reverse_time: float = 0.2  # giving up: the rise slows to a halt and reverses over this time [s]
     sit_velocity: float = 0.02  # both CoM velocity components below -this [m/s]
     sit_hold: float = 0.02  # ... for this long (a sustained move back towards the seat) [s]
     xcom_margin: float = 0.012  # extrapolated CoM this far beyond the toes / behind the heels -> balance lost [m]
+    #: with the hip low, the subject gives up the rise once the heel impulse passes this (the feet
+    #: rolling back onto the heels): with the seat right behind, sitting back is the cheap way out
+    #: and needs less of a threat than the step that would follow heel_impulse [N m s/kg]
+    sit_heel_impulse: float = 0.040
     sit_seat_load: float = 0.05  # seat reloaded with this fraction of body weight after seat-off = back on the seat
     tip_tolerance: float = 0.005  # CoP this far beyond the support still counts as rocking [m]
     after_failure: float = 1.0  # recording continues this long after a failure [s]
@@ -99,7 +125,9 @@ class TrialSpec:
 
     ``paths`` is the optimised nominal motion (of the trial's strategy and foot position),
     ``scale`` stretches it in time (trial-to-trial tempo), ``pre`` is the quiet sitting before the
-    motion starts [s], ``pull`` the cable pull (onset on the trial clock) or None.
+    motion starts [s], ``pull`` the cable pull (onset on the trial clock) or None,
+    ``reaction_time`` the subject's reaction to a loss of balance in this trial [s] (None: the
+    rules' median).
     """
 
     trial_id: str
@@ -109,6 +137,11 @@ class TrialSpec:
     pre: float = 0.8
     pull: CablePull | None = None
     labels: dict = field(default_factory=dict)
+    reaction_time: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.reaction_time is not None and not (0.0 <= self.reaction_time < 2.0):
+            raise TrialSimulationError(f"trial {self.trial_id}: reaction_time must be in [0, 2) s, got {self.reaction_time}")
 
     @property
     def shift(self) -> float:
@@ -217,6 +250,8 @@ class TrialStepper:
         self.kp = body.mass * np.asarray(gains.kp)
         self.kd = body.mass * np.asarray(gains.kd)
         self.mg = body.mass * tlm.G
+        self.nd = int(round(gains.com_delay / self.dt))
+        self._err = np.zeros((max(self.nd, 1), b))  # ring of past balance errors
         self.lo, self.hi = body.strength.bounds()
         self.th = th_r[:, 0].copy()
         self.dth = np.zeros((b, 3))
@@ -238,10 +273,14 @@ class TrialStepper:
         self.seat_off = np.zeros(b, dtype=bool)
         self.lost = np.full(b, -1)  # frame index of the loss of balance (step)
         self.lost_dir = np.zeros(b)
-        self.sit_back = np.full(b, -1)  # integration step at which the subject gave up the rise
+        self.sit_back = np.full(b, -1)  # integration step at which the reference starts back to the seat
+        self.gave_up = np.full(b, -1)  # frame at which the loss of balance (sit-back) was sensed
+        self.n_reverse = max(0.0, rules.reverse_time / self.dt)
+        self.react = np.array([rules.reaction_time if s.reaction_time is None else s.reaction_time for s in specs])
         self.sit_reason = [""] * b
         self.thr_t, self.thr_h = rules.tip_impulse * body.mass, rules.heel_impulse * body.mass
         self.thr_s = rules.slip_impulse * body.mass
+        self.thr_sit = rules.sit_heel_impulse * body.mass
 
     @property
     def done(self) -> bool:
@@ -258,10 +297,15 @@ class TrialStepper:
             raise TrialSimulationError(f"the trial window of {self.n} steps has been stepped through")
         k, body, rows = self.k, self.body, self._rows
         fcx = np.broadcast_to(np.asarray(cable, dtype=float), (self.b,))
-        back = self.sit_back >= 0
-        # reference index: forward, or mirrored about the give-up instant for trials sitting back
-        kr = np.where(back, np.clip(2 * self.sit_back - k, 0, self.n - 1), k)
-        sgn = np.where(back, -1.0, 1.0)
+        back = (self.sit_back >= 0) & (k >= self.sit_back)
+        # reference index: forward, or, for trials sitting back, a reference clock whose rate goes
+        # linearly from +1 to -1 over ``reverse_time`` (the rise slows to a halt and reverses)
+        # and then runs back to the seat at the rise's speed
+        u = (k - self.sit_back).astype(float)
+        nr = self.n_reverse
+        phase = np.where(u < nr, u - u * u / nr, nr - u) if nr > 0 else -u
+        kr = np.where(back, np.clip(np.rint(self.sit_back + phase), 0, self.n - 1).astype(int), k)
+        sgn = np.where(back, np.where(u < nr, 1.0 - 2.0 * u / max(nr, 1.0), -1.0), 1.0)
         th, dth = self.th, self.dth
         phi = tlm.relative_angles(th)
         dphi = tlm.relative_angles(dth)
@@ -269,7 +313,13 @@ class TrialStepper:
         e0, e1 = np.cos(th), np.sin(th)
         xc = e0 @ self._aw
         vc = (-e1 * dth) @ self._aw
-        tau[:, 0] += self.mg * (self.gains.com_kp * (xc - self.xc_r[rows, kr]) + self.gains.com_kd * (vc - sgn * self.vc_r[rows, kr]))
+        err = self.gains.com_kp * (xc - self.xc_r[rows, kr]) + self.gains.com_kd * (vc - sgn * self.vc_r[rows, kr])
+        if self.nd > 0:
+            slot = k % self.nd
+            late = self._err[slot].copy() if k >= self.nd else err
+            self._err[slot] = err
+            err = late
+        tau[:, 0] += self.mg * err
         tau = np.clip(tau, self.lo, self.hi)
         fc = np.stack([fcx, self._zeros], axis=-1)
         ddth, fseat = tlm.forward_accelerations(body, th, dth, tau, self.seat_h, fc)
@@ -290,7 +340,7 @@ class TrialStepper:
         self.rec_cable[:, j] = fc[:, 0]
         tk = self.t[self.k]
         self.seat_off |= (fseat[:, 1] <= 1e-6) & (tk >= self.onset)
-        active = self.seat_off & (tk <= self.window_end) & (self.lost < 0) & (self.sit_back < 0)
+        active = self.seat_off & (tk <= self.window_end) & (self.lost < 0) & (self.gave_up < 0)
         if not active.any():
             return
         ld = tlm.foot_loads(body, th, dth, ddth, tau, fseat, fc)
@@ -316,9 +366,12 @@ class TrialStepper:
         # step back (the seat is there): it gives up the rise and sits back down
         hip_y = tlm.joint_positions(body, th)["hip"][:, 1]
         low = (hip_y - self.y_sit) < r.sit_back_height
-        give_up = lost & (lost_dir < 0) & low
+        heels = active & low & (self.jb > self.thr_sit)
+        give_up = (lost & (lost_dir < 0) & low) | heels
         for i in np.nonzero(give_up)[0]:
-            self.sit_back[i] = self.k
+            # the reference keeps rising for the reaction time, then mirrors back to the seat
+            self.gave_up[i] = j
+            self.sit_back[i] = self.k + int(round(self.react[i] / self.dt))
             self.sit_reason[i] = ("extrapolated CoM behind the heels" if out_back[i]
                                   else "backward loss of foot equilibrium")
         step = lost & ~give_up
@@ -332,8 +385,8 @@ class TrialStepper:
         return [
             _finish(self.body, self.specs[i], tf, {k: v[i, :nf] for k, v in self.rec.items()}, self.rec_seat[i, :nf],
                     self.rec_cable[i, :nf], self.rules, int(self.lost[i]), float(self.lost_dir[i]),
-                    int(self.sit_back[i] // SUBSTEPS) if self.sit_back[i] >= 0 else -1, self.sit_reason[i],
-                    tuple(float(x) for x in self.peaks[i]))
+                    int(self.gave_up[i]), self.sit_reason[i], tuple(float(x) for x in self.peaks[i]),
+                    float(self.react[i]))
             for i in range(self.b)
         ]
 
@@ -396,11 +449,14 @@ def _finish(
     i_gave_up: int = -1,
     gave_up_reason: str = "",
     balance_peaks: tuple[float, ...] = (),
+    reaction_time: float | None = None,
 ) -> TrialResult:
     """Outcome and events of a recorded trial (Holmes §2.1.3 ground-truth rules).
 
     ``i_lost`` is the frame of an in-loop loss of foot equilibrium that makes the subject step,
-    ``i_gave_up`` the frame at which the subject gave up the rise and sat back (-1: neither).
+    ``i_gave_up`` the frame at which the loss that makes the subject sit back was sensed (-1:
+    neither). The step starts ``reaction_time`` after ``i_lost`` (event ``step_start``) and is
+    stamped ``step_delay`` later.
     A sit is a trial in which, after seat-off, the subject came back onto the seat (or gave up the
     rise); its SIT event is the first instant after seat-off from which both CoM velocity
     components stay below ``-sit_velocity`` for ``sit_hold`` s (v_x < 0 and v_y < 0).
@@ -432,7 +488,8 @@ def _finish(
             i_sit = _first_sustained(mask, max(1, int(round(rules.sit_hold * FRAME_RATE))))
             if i_sit < 0 and i_back >= 0:
                 i_sit = i_back  # dropped back onto the seat without a backward CoM velocity
-    t_step = t[i_lost] + rules.step_delay if i_lost >= 0 else np.inf
+    react = rules.reaction_time if reaction_time is None else reaction_time
+    t_step = t[i_lost] + react + rules.step_delay if i_lost >= 0 else np.inf
     t_sit = t[i_sit] if i_sit >= 0 else np.inf
     outcome = "success"
     step_dir = 0.0
@@ -441,6 +498,7 @@ def _finish(
         if t_step <= t_sit:
             outcome, t_fail = "step", float(t_step)
             events["balance_lost"] = float(t[i_lost])
+            events["step_start"] = float(t[i_lost] + react)
             step_dir = lost_dir
         else:
             outcome, t_fail = "sit", float(t_sit)

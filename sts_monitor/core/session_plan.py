@@ -14,6 +14,11 @@ subjects' different optimised motions supply, so the within-subject sigma is set
 subjects, nominal cache v6) so that the session's coefficient of variation matches: N 0.12, MT
 0.15, QS 0.38; the factor is clipped to [0.8, 1.6]: time-scaling an optimised motion by less than ~0.85
 needs more torque than a strength-limited subject has, and such nominal trials stepped or sat.
+Reaction time: each trial draws the subject's reaction to a loss of balance (the delay before it
+steps or gives up the rise; ``perturbed_trial`` module notes) log-normally around the median
+``perturbed_trial.OutcomeRules.reaction_time`` (0.2 s) with sigma ``REACTION_SIGMA`` = 0.2, a
+trial-to-trial coefficient of variation of ~20 %, clipped to ``REACTION_RANGE``.
+
 Durations and accelerations come from the optimisation and are compared with Table 1 (N 1.25 s,
 MT 1.13 s, QS 2.23 s) rather than forced to it: forcing them stretched some subjects' motions so
 much that the fixed feet could not hold them.
@@ -41,6 +46,9 @@ SEAT_HEIGHTS: tuple[float, ...] = (0.42, 0.46, 0.51)
 #: Log-normal sigma of the trial-to-trial tempo factor per strategy.
 TEMPO_SIGMA: dict[str, float] = {"N": 0.12, "MT": 0.15, "QS": 0.38}
 TEMPO_RANGE: tuple[float, float] = (0.8, 1.6)
+REACTION_MEDIAN = 0.2  # [s], = perturbed_trial.OutcomeRules.reaction_time
+REACTION_SIGMA = 0.2
+REACTION_RANGE: tuple[float, float] = (0.12, 0.4)  # [s]
 
 
 class SessionPlanError(StsMonitorError):
@@ -76,6 +84,7 @@ class PlannedTrial:
     pull_percent: float = float("nan")  # planned onset as a fraction of the trial time
     tempo: float = 1.0  # time stretch of the nominal motion (true T = tempo x nominal T)
     pre: float = 0.8  # quiet sitting before the rise [s]
+    reaction_time: float = REACTION_MEDIAN  # loss of balance -> step or give up the rise [s]
 
 
 @dataclass
@@ -164,11 +173,14 @@ def plan_trials(config: SessionConfig, subject: SubjectSpec, subject_index: int)
             else:
                 tag = "nominal"
             tid = f"{subject.subject}_{strategy}_{tag}_{counters[cond]:02d}"
+            # drawn last, so the earlier draws of the trial do not depend on it
+            react = float(np.clip(REACTION_MEDIAN * np.exp(r.normal(0.0, REACTION_SIGMA)), *REACTION_RANGE))
             trials.append(
                 PlannedTrial(
                     tid, subject.subject, strategy, cond, counters[cond],
                     foot_shift=float(sp.get("foot_shift", 0.0)), level=sp.get("level", ""),
-                    direction=sp.get("direction", ""), tempo=round(tempo, 4), pre=round(pre, 4), **extra,
+                    direction=sp.get("direction", ""), tempo=round(tempo, 4), pre=round(pre, 4),
+                    reaction_time=round(react, 4), **extra,
                 )
             )
     return trials

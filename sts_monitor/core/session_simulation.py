@@ -117,7 +117,7 @@ def simulate_session(
                 raise pt.TrialSimulationError(
                     f"nominal motion of {subject.subject} {plan.strategy} has duration {ev.duration:.3f} s; "
                     "the optimisation failed (clear the nominal cache or change --max-degree)")
-            spec = pt.TrialSpec(plan.trial_id, paths, ev, scale=plan.tempo, pre=plan.pre)
+            spec = pt.TrialSpec(plan.trial_id, paths, ev, scale=plan.tempo, pre=plan.pre, reaction_time=plan.reaction_time)
             if plan.condition == "cable_pull":
                 onset = spec.true_onset + plan.pull_percent * spec.true_duration
                 spec.pull = cp.CablePull(round(onset, 6), plan.peak_force, plan.direction)

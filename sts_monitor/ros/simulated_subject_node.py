@@ -85,8 +85,8 @@ class LiveTrial:
 
     @property
     def sat_back(self) -> bool:
-        """The subject gave up the rise and is sitting back down."""
-        return bool(self.sim.sit_back[0] >= 0)
+        """The subject gave up the rise (it sits back down once its reaction time has passed)."""
+        return bool(self.sim.gave_up[0] >= 0)
 
     def record(self, key: str) -> np.ndarray:
         """The 480 Hz record so far: ``t``, ``cable`` or ``seat``."""
@@ -269,7 +269,8 @@ class SimulatedSubject(Node):
         probe = pt.TrialResult(tr.spec, np.array([t]), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)),
                                np.zeros((1, 3)), np.zeros((1, 2)), np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2)),
                                np.zeros((1, 2)), np.zeros(1), np.zeros(1, dtype=bool), "step",
-                               {"balance_lost": tr.lost_at}, tr.lost_dir)
+                               {"balance_lost": tr.lost_at, "step_start": tr.lost_at + float(tr.sim.react[0])},
+                               tr.lost_dir)
         zero = ms.true_markers(self.body, pt.TrialResult(**{**probe.__dict__, "outcome": "success"}), 0.0,
                                self.rules.step_delay)
         moved = ms.true_markers(self.body, probe, 0.0, self.rules.step_delay)

@@ -103,7 +103,52 @@ def test_forward_pull_makes_a_forward_step_not_a_sit(trials):
     r = res["forward_mid"]
     assert r.outcome == "step"
     assert r.step_direction == 1.0
-    assert r.events["step"] == pytest.approx(r.events["balance_lost"] + pt.OutcomeRules().step_delay)
+    rules = pt.OutcomeRules()
+    # the subject reacts a reaction time after the loss of balance; the toe then needs step_delay
+    assert r.events["step_start"] == pytest.approx(r.events["balance_lost"] + rules.reaction_time)
+    assert r.events["step"] == pytest.approx(r.events["step_start"] + rules.step_delay)
+    assert r.events["step"] - r.events["perturbation_onset"] > rules.reaction_time + rules.step_delay
+
+
+def test_a_sit_comes_no_earlier_than_the_reaction_time_after_the_loss_of_balance(trials):
+    _body, res = trials
+    r = res["backward_early"]
+    rules = pt.OutcomeRules()
+    assert r.events["balance_lost"] > r.events["perturbation_onset"]
+    assert r.events["sit"] >= r.events["balance_lost"] + rules.reaction_time
+    assert r.events["sit"] - r.events["perturbation_onset"] >= rules.reaction_time
+
+
+def test_during_the_reaction_time_the_subject_keeps_rising(trials):
+    """Two reaction times: identical motion until the shorter one has passed, then the quicker
+    subject starts down first (its SIT, from the CoM velocity, comes earlier)."""
+    import dataclasses
+
+    body, res = trials
+    ref = res["backward_early"].spec
+    quick = dataclasses.replace(ref, trial_id="quick", reaction_time=0.1)
+    slow = dataclasses.replace(ref, trial_id="slow", reaction_time=0.3)
+    rq, rs = pt.simulate_trials(body, [quick, slow])
+    assert rq.outcome == rs.outcome == "sit"
+    assert rq.events["balance_lost"] == rs.events["balance_lost"]
+    t_react = rq.events["balance_lost"] + 0.1
+    n = min(len(rq.t), len(rs.t))
+    same = rq.t[:n] <= t_react
+    np.testing.assert_allclose(rq.theta[:n][same], rs.theta[:n][same], atol=1e-12)
+    assert not np.allclose(rq.theta[:n][~same], rs.theta[:n][~same], atol=1e-3)
+    assert rq.events["sit"] < rs.events["sit"]
+    # the slow subject's hip is still rising 0.1 s after the quick one gave up
+    i = int(np.searchsorted(rs.t, t_react + 0.1))
+    hip = tlm.joint_positions(body, rs.theta)["hip"][:, 1]
+    assert hip[i] > hip[int(np.searchsorted(rs.t, t_react))]
+
+
+def test_reaction_time_out_of_range_is_refused(trials):
+    _body, res = trials
+    import dataclasses
+
+    with pytest.raises(pt.TrialSimulationError, match="reaction_time"):
+        dataclasses.replace(res["nominal"].spec, reaction_time=-0.1)
 
 
 def test_rise_that_cannot_bring_the_com_over_the_feet_sits_back(trials):

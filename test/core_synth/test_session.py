@@ -44,6 +44,9 @@ def test_plan_is_reproducible_and_independent_of_session_size():
     assert sp.draw_subjects(big)[0] == sp.draw_subjects(small_config())[0]
     assert {t.condition for t in a} == {"nominal", "foot_shift", "cable_pull"}
     assert all(sp.TEMPO_RANGE[0] <= t.tempo <= sp.TEMPO_RANGE[1] for t in a)
+    reacts = np.array([t.reaction_time for t in a])
+    assert np.all((reacts >= sp.REACTION_RANGE[0]) & (reacts <= sp.REACTION_RANGE[1]))
+    assert np.unique(reacts).size > 0.8 * reacts.size  # drawn per trial
     with pytest.raises(sp.SessionPlanError, match="strategy"):
         sp.plan_trials(sp.SessionConfig(strategies=("XX",)), sp.draw_subjects(small_config())[0], 0)
 
@@ -102,6 +105,12 @@ def test_step_moves_the_toe_marker_by_the_holmes_distance_at_the_step_event():
     toe_dx = m[:, 0, 0] - m[0, 0, 0]
     assert np.interp(t_lost + rules.step_delay, fake.t, toe_dx) == pytest.approx(-pt.STEP_DISTANCE, abs=2e-3)
     assert np.all(toe_dx[fake.t < t_lost] == 0.0)
+    # with a step start (a reaction time after the loss) the foot leaves then
+    t_start = t_lost + 0.2
+    late = dataclasses.replace(fake, events=dict(fake.events, step_start=t_start))
+    dx = ms.true_markers(tr.body, late, 0.0, rules.step_delay)[:, 0, 0] - m[0, 0, 0]
+    assert np.all(dx[late.t < t_start] == 0.0)
+    assert np.interp(t_start + rules.step_delay, late.t, dx) == pytest.approx(-pt.STEP_DISTANCE, abs=2e-3)
     rng = np.random.default_rng(0)
     pos, vis = ms.observe(m, rng)
     assert np.isnan(pos[~vis]).all() and np.isfinite(pos[vis]).all()
