@@ -144,7 +144,7 @@ def make_cached_provider(cache_dir: Path | None, max_degree: int, config=None, w
         return None
 
     def prefetch() -> None:
-        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         from sts_monitor.core import session_plan as sp
         from sts_monitor.core import sts_motion as mot
@@ -164,22 +164,31 @@ def make_cached_provider(cache_dir: Path | None, max_degree: int, config=None, w
             return [(s, st, max_degree, dict(memory[key_of(ref, st)], body=(ref.sex, ref.height, ref.mass, ref.strength)))
                     for s, st in warm_needed if st in strats]
 
+        def run_all(pool, jobs) -> None:
+            futures = {pool.submit(_optimise_job, j): j for j in jobs}
+            for fut in as_completed(futures):
+                job = futures[fut]
+                try:
+                    store(key_of(job[0], job[1]), fut.result())
+                except CommandError as exc:  # reported when the session asks for this motion
+                    failed[(job[0].subject, job[1])] = str(exc)
+
         with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
             # first the missing templates together with the warm starts whose template is cached
             ready = [st for st in config.strategies if all(j[1] != st for j in cold)]
-            first = cold + warm_jobs(ready)
-            for job, d in zip(first, pool.map(_optimise_job, first)):
-                store(key_of(job[0], job[1]), d)
-            rest = warm_jobs([j[1] for j in cold])
-            for job, d in zip(rest, pool.map(_optimise_job, rest)):
-                store(key_of(job[0], job[1]), d)
+            run_all(pool, cold + warm_jobs(ready))
+            done = [j[1] for j in cold if (ref.subject, j[1]) not in failed]
+            run_all(pool, warm_jobs(done))
 
     state = {"prefetched": config is None}
+    failed: dict[tuple[str, str], str] = {}
 
     def provider(body, subject, strategy):
         if not state["prefetched"]:
             state["prefetched"] = True
             prefetch()
+        if (subject.subject, strategy) in failed:
+            raise CommandError(failed[(subject.subject, strategy)])
         cached = load(subject, strategy)
         if cached is not None:
             return cached
