@@ -4,7 +4,8 @@ The three-link model (feet fixed) follows an optimised motion with a joint-space
 feed-forward moments from inverse dynamics of the (time-scaled) reference plus proportional-
 derivative feedback and an ankle balance term on the CoM error (an ankle strategy; without it the
 joint PD is weaker than gravity's toppling stiffness m g h and a standing subject falls slowly
-backwards), saturated at the subject's strength limits. A cable pull at the waist
+backwards), optionally with a postural-response latency (``ControllerGains.com_delay``),
+saturated at the subject's strength limits. A cable pull at the waist
 (Holmes et al. 2020 App. A) perturbs it. Outcomes come from the simulation itself:
 
 * step: after seat-off the feet could no longer stay put. The foot's static-equilibrium errors
@@ -17,9 +18,8 @@ backwards), saturated at the subject's strength limits. A cable pull at the wais
   the STEP event is stamped when the toe marker has moved 0.0762 m (Holmes §2.1.3),
   ``step_delay`` after the step starts;
 * sit: a subject who cannot bring the CoM over the feet while the hip is still low
-  (``sit_back_height`` above its seated height) gives up the rise: either the feet are rolling
-  back onto the heels (the heel impulse passes ``sit_heel_impulse``: with the seat right behind,
-  sitting back needs less of a threat than a backward step), or the extrapolated CoM ``x + v_x/omega0``
+  (``sit_back_height`` above its seated height) gives up the rise: either the feet lost
+  equilibrium backwards (the heel impulse), or the extrapolated CoM ``x + v_x/omega0``
   (omega0 = sqrt(g/h), Hof et al. 2005) is behind the heels with the CoM moving back, so no ankle
   moment within the foot's support can stop it. Until the reaction time has passed the
   controller keeps tracking the rise (torque-limited); then its reference slows to a halt and
@@ -84,7 +84,12 @@ class ControllerGains:
     #: stable); com_kd [s] damps the CoM sway.
     com_kp: float = 1.5  # [-]
     com_kd: float = 0.45  # [s]
-    #: sensorimotor latency of the ankle balance term: it acts on the CoM error this long ago [s]
+    #: optional sensorimotor latency of the ankle balance term (it then acts on the CoM error of
+    #: this long ago; automatic postural responses start ~0.1 s after a perturbation, Horak &
+    #: Nashner 1986). Default 0: the term stands for intrinsic ankle stiffness and reflexes as
+    #: well. Measured (seed 4, 3 subjects): 0.1 s with the thresholds raised to keep the failure
+    #: rates lengthened pull->SIT to 0.58-0.62 s and pull->STEP to 0.62-0.68 s, further from
+    #: Holmes (0.47-0.52 / 0.54-0.67 s) than with no latency, and did not make QS sit more [s]
     com_delay: float = 0.0
 
 
@@ -96,6 +101,11 @@ class OutcomeRules:
     per force level approach Holmes Table 3 (low 10 %, medium 33 %, high 57 % of pulls; 39 % of
     failures sits): the tipping impulses separate the levels' distributions of the leaky
     integrals, ``xcom_margin`` and ``sit_back_height`` split backward losses into sits and steps.
+    On the nominal motions of 2026-12-14 (after the MT change, e224aae) the same seed gives low
+    2 %, medium 22 %, high 69 %, 42 % sits; lowering the thresholds raises medium and high but
+    not low (tip 0.018: 2/35/76 %). The reaction time (0.2 s median) only delays the response to
+    a detected loss, so it leaves these rates unchanged; with it the failure onsets (pull -> STEP / SIT) fall near Holmes's
+    (trials.csv, InputBounds rows: STEP 0.54-0.67 s, SIT 0.47-0.52 s median per strategy).
     """
 
     tip_impulse: float = 0.024  # leaky tipping impulse per kg (over the toes) that forces a step [N m s/kg]
@@ -109,10 +119,6 @@ class OutcomeRules:
     sit_velocity: float = 0.02  # both CoM velocity components below -this [m/s]
     sit_hold: float = 0.02  # ... for this long (a sustained move back towards the seat) [s]
     xcom_margin: float = 0.012  # extrapolated CoM this far beyond the toes / behind the heels -> balance lost [m]
-    #: with the hip low, the subject gives up the rise once the heel impulse passes this (the feet
-    #: rolling back onto the heels): with the seat right behind, sitting back is the cheap way out
-    #: and needs less of a threat than the step that would follow heel_impulse [N m s/kg]
-    sit_heel_impulse: float = 0.040
     sit_seat_load: float = 0.05  # seat reloaded with this fraction of body weight after seat-off = back on the seat
     tip_tolerance: float = 0.005  # CoP this far beyond the support still counts as rocking [m]
     after_failure: float = 1.0  # recording continues this long after a failure [s]
@@ -280,7 +286,6 @@ class TrialStepper:
         self.sit_reason = [""] * b
         self.thr_t, self.thr_h = rules.tip_impulse * body.mass, rules.heel_impulse * body.mass
         self.thr_s = rules.slip_impulse * body.mass
-        self.thr_sit = rules.sit_heel_impulse * body.mass
 
     @property
     def done(self) -> bool:
@@ -366,8 +371,7 @@ class TrialStepper:
         # step back (the seat is there): it gives up the rise and sits back down
         hip_y = tlm.joint_positions(body, th)["hip"][:, 1]
         low = (hip_y - self.y_sit) < r.sit_back_height
-        heels = active & low & (self.jb > self.thr_sit)
-        give_up = (lost & (lost_dir < 0) & low) | heels
+        give_up = lost & (lost_dir < 0) & low
         for i in np.nonzero(give_up)[0]:
             # the reference keeps rising for the reaction time, then mirrors back to the seat
             self.gave_up[i] = j
