@@ -142,10 +142,40 @@ def _tally(trials: list[SimulatedTrial]) -> dict:
     }
 
 
+#: Failure onset after the perturbation onset in Holmes et al.'s trials [s]: median, 10th and 90th
+#: percentile of (step or sit %STS - first perturbation %STS) x trial time over the InputBounds
+#: rows of the reference trials.csv (labels 6 = step, 7 = sit).
+HOLMES_FAILURE_DELAY: dict[str, dict[str, tuple[float, float, float]]] = {
+    "N": {"step": (0.54, 0.43, 0.90), "sit": (0.47, 0.35, 0.67)},
+    "MT": {"step": (0.67, 0.43, 1.10), "sit": (0.50, 0.39, 0.62)},
+    "QS": {"step": (0.58, 0.42, 1.12), "sit": (0.52, 0.40, 0.65)},
+}
+
+
+def failure_delays(session: SimulatedSession) -> dict:
+    """Per strategy and failure kind: the delay from the pull onset to the STEP / SIT stamp [s]
+    (count, median, 10th and 90th percentile) next to Holmes's (:data:`HOLMES_FAILURE_DELAY`)."""
+    out: dict = {}
+    for st in session.config.strategies:
+        out[st] = {}
+        for kind in ("step", "sit"):
+            d = [t.result.events[kind] - t.result.spec.pull.onset for t in session.trials
+                 if t.plan.strategy == st and t.result.outcome == kind and t.result.spec.pull is not None]
+            row: dict = {"n": len(d)}
+            if d:
+                row.update(median=round(float(np.median(d)), 3), p10=round(float(np.percentile(d, 10)), 3),
+                           p90=round(float(np.percentile(d, 90)), 3))
+            if st in HOLMES_FAILURE_DELAY:
+                row["holmes_median_p10_p90"] = list(HOLMES_FAILURE_DELAY[st][kind])
+            out[st][kind] = row
+    return out
+
+
 def summarize(session: SimulatedSession) -> dict:
     """Counts per strategy, force level and direction, failure rates per level (Holmes Table 3:
-    low 20/196, medium 65/197, high 113/198), and Table-1 / Fig. 8 statistics of successful trials."""
-    out: dict = {"counts": {}, "strategies": {}, "levels": {}}
+    low 20/196, medium 65/197, high 113/198), Table-1 / Fig. 8 statistics of successful trials and
+    the failure onsets after the pull (:func:`failure_delays`)."""
+    out: dict = {"counts": {}, "strategies": {}, "levels": {}, "failure_delay_s": failure_delays(session)}
     for lv in ("nominal", "foot_shift", "low", "medium", "high"):
         tl = _tally([t for t in session.trials if (t.plan.level or t.plan.condition) == lv])
         tl["failure_rate"] = round((tl["steps"] + tl["sits"]) / tl["trials"], 4) if tl["trials"] else float("nan")

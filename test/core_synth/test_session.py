@@ -80,6 +80,13 @@ def test_session_simulation_is_deterministic_and_bag_round_trips(tmp_path):
     assert high["trials"] == 2 and high["forward"]["trials"] == high["backward"]["trials"] == 1
     assert high["steps"] + high["sits"] == sum(t.result.outcome != "success" for t in pulls)
     assert summary["levels"]["high"]["trials"] == 2
+    delays = summary["failure_delay_s"]["N"]
+    for kind in ("step", "sit"):
+        assert delays[kind]["n"] == sum(t.result.outcome == kind for t in pulls)
+        assert len(delays[kind]["holmes_median_p10_p90"]) == 3
+        if delays[kind]["n"]:
+            # a failure is stamped no earlier than the fastest reaction after the pull
+            assert delays[kind]["p10"] >= sp.REACTION_RANGE[0]
     sits = [e for e in events if e.kind == 4]
     assert all(set(json.loads(e.detail)) == {"reason", "gave_up_s"} for e in sits)
     # a sit is declared only with both CoM velocity components negative
