@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import sys
 import tempfile
 import time
@@ -44,6 +46,7 @@ def main() -> None:
     bodies = {s.subject: tlm.make_body(s.sex, s.height, s.mass, s.strength) for s in subjects}
     cold: dict[tuple[str, str], dict] = {}
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for s in subjects:
         for st in strategies:
             t1 = time.perf_counter()
@@ -52,6 +55,8 @@ def main() -> None:
                                      "cost": round(r.cost, 1)}
             print("cold", s.subject, st, cold[(s.subject, st)], flush=True)
     t_cold = time.perf_counter() - t0
+    cpu_cold = time.process_time() - c0
+    ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory() as tmp:
         provider = make_cached_provider(Path(tmp), a.max_degree, cfg, workers=a.workers)
         t0 = time.perf_counter()
@@ -64,6 +69,8 @@ def main() -> None:
                 warm[(s.subject, st)] = {"T": round(ss.nominal_events(bodies[s.subject], paths).duration, 3),
                                          "start": paths.meta.get("start", "")}
         t_pool = time.perf_counter() - t0
+    ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_pool = (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
     for k in cold:
         print("pool", *k, warm[k], flush=True)
     dT = [abs(warm[k]["T"] - cold[k]["T"]) for k in cold]
@@ -72,6 +79,8 @@ def main() -> None:
         "optimisations": len(cold), "workers": a.workers,
         "cold_sequential_s": round(t_cold, 1), "pool_warm_s": round(t_pool, 1),
         "speedup": round(t_cold / t_pool, 2) if t_pool > 0 else None,
+        "cold_cpu_s": round(cpu_cold, 1), "pool_cpu_s": round(cpu_pool, 1),
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "all_feasible": bool(feasible), "duration_abs_diff_max_s": round(max(dT), 3),
         "durations_cold_s": {f"{k[0]}_{k[1]}": v["T"] for k, v in cold.items()},
     }))
