@@ -279,7 +279,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write("\n")
     summary = ss.summarize(session)
     summary.update({"config": cfg.as_dict(), "bag": str(args.out), "trials": info["trials"],
-                    "simulate_s": round(t_sim, 2), "nominal_durations_s": session.nominal_durations})
+                    "simulate_s": round(t_sim, 2), "nominal_durations_s": session.nominal_durations,
+                    "skipped": session.skipped})
     if args.figures is not None:
         from sts_monitor.core import plots_synth as ps
 
@@ -290,4 +291,6 @@ def run(args: argparse.Namespace) -> int:
     n = len(session.trials)
     fails = sum(t.result.outcome != "success" for t in session.trials)
     print(f"simulate: {n} trials ({fails} failures) -> {args.out}")
+    for key, why in session.skipped.items():
+        print(f"simulate: skipped the trials of {key}: {why}")
     return 0

@@ -43,6 +43,8 @@ TABLE1_TRIAL_TIME: dict[str, tuple[float, float]] = {"N": (1.25, 0.23), "MT": (1
 #: Table 1: perturbation onset mean and standard deviation [%STS as a fraction].
 TABLE1_PERT_ONSET: dict[str, tuple[float, float]] = {"N": (0.50, 0.10), "MT": (0.47, 0.11), "QS": (0.51, 0.17)}
 SEAT_HEIGHTS: tuple[float, ...] = (0.42, 0.46, 0.51)
+#: A subject's stool snaps to a listed height only when that is this close to thighs-horizontal [m].
+SEAT_SNAP = 0.05
 #: Log-normal sigma of the trial-to-trial tempo factor per strategy.
 TEMPO_SIGMA: dict[str, float] = {"N": 0.12, "MT": 0.15, "QS": 0.38}
 TEMPO_RANGE: tuple[float, float] = (0.8, 1.6)
@@ -129,9 +131,13 @@ def draw_subjects(config: SessionConfig, thighs_horizontal: "callable | None" = 
         if config.seat_height is not None:
             seat = float(config.seat_height)
         else:
-            # stool adjusted so the thighs are horizontal (Holmes §2.1.1), rounded to the listed heights
+            # stool adjusted so the thighs are horizontal (Holmes §2.1.1): the nearest listed height when
+            # one is within SEAT_SNAP, else the adjustable stool at the subject's own height (a short
+            # subject on a 42 cm seat has unloaded feet and cannot rise with fixed feet)
             target = 0.40 + 0.24 * (height - 1.70) if thighs_horizontal is None else thighs_horizontal(sex, height, mass)
             seat = min(SEAT_HEIGHTS, key=lambda s: abs(s - target))
+            if abs(seat - target) > SEAT_SNAP:
+                seat = round(float(target), 2)
         out.append(SubjectSpec(f"S{i + 1:02d}", sex, round(height, 3), mass, round(strength, 3), seat, round(force_factor, 3)))
     return out
 

@@ -13,6 +13,7 @@ from typing import Callable
 
 import numpy as np
 
+from sts_monitor.errors import StsMonitorError
 from sts_monitor.core import cable_pull as cp
 from sts_monitor.core import perturbed_trial as pt
 from sts_monitor.core import session_plan as sp
@@ -65,6 +66,8 @@ class SimulatedSession:
     subjects: list[sp.SubjectSpec]
     trials: list[SimulatedTrial] = field(default_factory=list)
     nominal_durations: dict[str, float] = field(default_factory=dict)
+    #: ``"S07_QS"`` -> why that subject's strategy has no nominal motion (its trials were skipped)
+    skipped: dict[str, str] = field(default_factory=dict)
 
 
 def nominal_events(body: tlm.ThreeLinkBody, paths: mot.MotionPaths, dt: float = 0.005) -> mot.MotionEvents:
@@ -107,8 +110,17 @@ def simulate_session(
         for st in config.strategies:
             if progress:
                 progress(f"optimising {subject.subject} {st}", done, total)
-            motions[st] = nominal(body, subject, st)
+            try:
+                motions[st] = nominal(body, subject, st)
+            except StsMonitorError as exc:  # one subject's infeasible motion must not lose the session
+                session.skipped[f"{subject.subject}_{st}"] = str(exc)
+                if progress:
+                    progress(f"skipping {subject.subject} {st}: {exc}", done, total)
+                continue
             session.nominal_durations[f"{subject.subject}_{st}"] = nominal_events(body, motions[st]).duration
+        dropped = [p for p in trials if p.strategy not in motions]
+        trials = [p for p in trials if p.strategy in motions]
+        done += len(dropped)
         specs = []
         for plan in trials:
             paths = shifted_paths(body, motions[plan.strategy], plan.foot_shift)
@@ -124,13 +136,16 @@ def simulate_session(
             specs.append(spec)
         if progress:
             progress(f"simulating {subject.subject} ({len(specs)} trials)", done, total)
-        results = pt.simulate_trials(body, specs, gains, rules)
+        results = pt.simulate_trials(body, specs, gains, rules) if specs else []
         for plan, res in zip(trials, results):
             session.trials.append(SimulatedTrial(plan, subject, body, res, si, k))
             k += 1
         done += len(trials)
         if progress:
             progress(f"simulated {subject.subject}", done, total)
+    if not session.trials:
+        raise pt.TrialSimulationError(
+            "no trial could be simulated: " + "; ".join(f"{k}: {v}" for k, v in session.skipped.items()))
     return session
 
 

@@ -121,3 +121,37 @@ def test_step_moves_the_toe_marker_by_the_holmes_distance_at_the_step_event():
     rng = np.random.default_rng(0)
     pos, vis = ms.observe(m, rng)
     assert np.isnan(pos[~vis]).all() and np.isfinite(pos[vis]).all()
+
+
+def test_an_infeasible_strategy_is_skipped_and_named_the_rest_simulated():
+    from sts_monitor.errors import StsMonitorError
+
+    cfg = sp.SessionConfig(seed=7, n_subjects=1, strategies=("N", "QS"), n_nominal=1, foot_shifts=(),
+                           levels=("high",), pulls_per_direction=1, seat_height=0.46)
+
+    def nominal(body, subject, strategy):
+        if strategy == "QS":
+            raise StsMonitorError("lift constraint violated while seated")
+        return fast_nominal(body, subject, strategy)
+
+    s = ss.simulate_session(cfg, nominal)
+    assert {t.plan.strategy for t in s.trials} == {"N"}
+    assert len(s.trials) == 3
+    assert s.skipped == {"S01_QS": "lift constraint violated while seated"}
+    with pytest.raises(StsMonitorError, match="no trial could be simulated: S01_N"):
+        ss.simulate_session(sp.SessionConfig(seed=7, n_subjects=1, strategies=("N",), n_nominal=1, foot_shifts=(),
+                                             levels=("high",), pulls_per_direction=1, seat_height=0.46),
+                            lambda b, s_, st: (_ for _ in ()).throw(StsMonitorError("infeasible")))
+
+
+def test_seat_snaps_to_a_listed_height_only_when_close():
+    cfg = sp.SessionConfig(seed=2026, n_subjects=11)
+    subjects = sp.draw_subjects(cfg, lambda sex, h, m: 0.40 + 0.5 * (h - 1.70))
+    for s in subjects:
+        target = 0.40 + 0.5 * (s.height - 1.70)
+        nearest = min(sp.SEAT_HEIGHTS, key=lambda x: abs(x - target))
+        if abs(nearest - target) <= sp.SEAT_SNAP:
+            assert s.seat_height == nearest
+        else:
+            assert s.seat_height == round(target, 2)
+    assert any(s.seat_height not in sp.SEAT_HEIGHTS for s in subjects)
