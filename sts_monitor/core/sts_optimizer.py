@@ -658,6 +658,11 @@ def acceptable(body: tlm.ThreeLinkBody, result: OptimalMotion) -> bool:
     return bool(result.history and result.history[-1].feasible and 0.3 < dur < 4.5)
 
 
+#: Seated foot load below this fraction of body weight: the seated posture cannot satisfy eq. 8, so
+#: :func:`optimize_nominal` refuses at once instead of trying every start (all share that posture).
+MIN_SEATED_FOOT_LOAD = 0.02
+
+
 def optimize_nominal(
     body: tlm.ThreeLinkBody, seat_height: float, strategy: str,
     template: tuple[tlm.ThreeLinkBody, mot.MotionPaths] | None = None,
@@ -670,6 +675,13 @@ def optimize_nominal(
     template is given, the routine runs from the slow initial motions of ``starts`` in turn and
     returns the first acceptable result. Raises :class:`OptimizationError` when none is.
     """
+    seated = _prepare(body, seat_height, float(kw.get("foot_shift", 0.0)), None, starts[0])  # type: ignore[arg-type]
+    load = float(mot.evaluate_motion(body, seated, np.array([0.2])).dynamics.normal[0])
+    if not load > MIN_SEATED_FOOT_LOAD * body.mass * tlm.G:
+        # every start shares the seated posture: eq. 8 (lift) fails before the rise begins
+        raise OptimizationError(
+            f"no feasible {strategy} motion for seat {seat_height} m: the feet carry {load:.1f} N while seated "
+            f"(< {MIN_SEATED_FOOT_LOAD:.0%} of body weight), so the lift condition (eq. 8) fails in the sitting component")
     tried: list[str] = []
     if template is not None:
         res = optimize_sts(body, seat_height, strategy,

@@ -197,3 +197,20 @@ def test_short_optimisation_has_zero_foot_errors():
     ws = so.warm_start(res.paths, body, body, 0.46)
     for a, b in zip(ws.values, res.paths.values):
         np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_a_seated_posture_with_unloaded_feet_is_refused_at_once(monkeypatch):
+    """Seed 2026's S07 (1.52 m, 44.9 kg): the model's seated posture leaves the feet unloaded, so
+    eq. 8 fails before the rise; optimize_nominal must say so instead of trying every start."""
+    from sts_monitor.core import sts_optimizer as so
+
+    def no_pass(*a, **k):
+        raise AssertionError("an optimisation pass was started for an infeasible seated posture")
+
+    monkeypatch.setattr(so, "optimize_sts", no_pass)
+    body = tlm.make_body("F", 1.519, 44.9, 0.803)
+    with pytest.raises(so.OptimizationError, match=r"feet carry .* while seated.*eq\. 8"):
+        so.optimize_nominal(body, 0.34, "N")
+    ok = tlm.make_body("M", 1.706, 63.0, 0.83)  # S01 of the same seed: ~36 % of body weight on the feet
+    with pytest.raises(AssertionError, match="optimisation pass was started"):
+        so.optimize_nominal(ok, 0.42, "N")
