@@ -77,6 +77,21 @@ def _design(X: FloatArray, V: NDArray[np.bool_], j: int, need: int) -> NDArray[n
     return sel
 
 
+def _neighbour_reference(
+    K: FloatArray, X: FloatArray, V: NDArray[np.bool_], good_idx: NDArray[np.intp], j: int
+) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, FloatArray]:
+    """What an under-determined knot ``j`` is ridged toward: the mean gain of the nearest
+    well-determined knot on each side, and the mean/std of those knots' states (for standardising).
+    Returns ``(valid samples of j, k_ref (2, 4), mu (4,), sd (4,))``."""
+    sel = V[:, j]
+    if not sel.any():
+        raise ControllerError(f"knot {j} (t = {KNOTS[j]:.3f}) has 0 valid training samples")
+    left, right = good_idx[good_idx < j], good_idx[good_idx > j]
+    nb = [int(i[-1]) for i in (left,) if i.size] + [int(i[0]) for i in (right,) if i.size]
+    pooled = np.concatenate([X[V[:, i], i] for i in nb], axis=0)
+    return sel, K[nb].mean(axis=0), pooled.mean(axis=0), pooled.std(axis=0)
+
+
 def fit_fffb(trials: Sequence[NormalisedTrial], mass: float) -> FeedForwardFeedbackController:
     """FF+FB controller by linear least squares per knot (Holmes 2020, eq. 2.11).
 
@@ -103,14 +118,7 @@ def fit_fffb(trials: Sequence[NormalisedTrial], mass: float) -> FeedForwardFeedb
         b[j] = coef[4]
     good_idx = np.flatnonzero(good)
     for j in np.flatnonzero(~good):
-        sel = V[:, j]
-        if not sel.any():
-            raise ControllerError(f"knot {j} (t = {KNOTS[j]:.3f}) has 0 valid training samples")
-        left, right = good_idx[good_idx < j], good_idx[good_idx > j]
-        nb = [int(i[-1]) for i in (left,) if i.size] + [int(i[0]) for i in (right,) if i.size]
-        k_ref = K[nb].mean(axis=0)  # (2, 4)
-        pooled = np.concatenate([X[V[:, i], i] for i in nb], axis=0)
-        mu, sd = pooled.mean(axis=0), pooled.std(axis=0)
+        sel, k_ref, mu, sd = _neighbour_reference(K, X, V, good_idx, j)
         sd = np.where(sd > 1e-12 * max(1.0, float(np.abs(mu).max(initial=0.0))), sd, 1.0)
         x = X[sel, j]
         n = x.shape[0]
@@ -361,14 +369,7 @@ def fit_input_bounds(trials: Sequence[NormalisedTrial], mass: float) -> InputBou
     K[gi], b_lb[gi], b_ub[gi] = _input_bounds_batch(X[:, gi], U[:, gi], V[:, gi])
     good_idx = gi
     for j in np.flatnonzero(~good):
-        sel = V[:, j]
-        if not sel.any():
-            raise ControllerError(f"knot {j} (t = {KNOTS[j]:.3f}) has 0 valid training samples")
-        left, right = good_idx[good_idx < j], good_idx[good_idx > j]
-        nb = [int(i[-1]) for i in (left,) if i.size] + [int(i[0]) for i in (right,) if i.size]
-        k_ref = K[nb].mean(axis=0)  # (2, 4)
-        pooled = np.concatenate([X[V[:, i], i] for i in nb], axis=0)
-        mu, sd = pooled.mean(axis=0), pooled.std(axis=0)
+        sel, k_ref, mu, sd = _neighbour_reference(K, X, V, good_idx, j)
         for ax in range(2):
             k, lo, hi = _input_bounds_axis(X[sel, j], U[sel, j, ax], k_ref=k_ref[ax],
                                            ridge=UNDERDETERMINED_RIDGE, mu=mu, sd=sd)
