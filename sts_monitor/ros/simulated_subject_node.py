@@ -84,6 +84,11 @@ class LiveTrial:
         return None if j < 0 else j / pt.FRAME_RATE
 
     @property
+    def lost_dir(self) -> float:
+        """Direction of that loss of balance: +1 forward, -1 backward, 0 if none."""
+        return float(self.sim.lost_dir[0])
+
+    @property
     def sat_back(self) -> bool:
         """The subject gave up the rise (it sits back down once its reaction time has passed)."""
         return bool(self.sim.gave_up[0] >= 0)
