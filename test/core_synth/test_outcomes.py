@@ -27,17 +27,11 @@ SHAPE = (
 
 
 def simple_paths(body, seat, foot_shift, duration):
-    """Three equal points open and close each path; one middle point (a 40 deg trunk lean)."""
-    p = mot.default_postures(body, seat, foot_shift)
-    ys = float(p.y_stand(p.x_stand))
-    xs, hs = p.x_sit, p.hat_sit
-    vals = [
-        np.array([xs, xs, xs, 0.5 * (xs + p.x_stand), p.x_stand, p.x_stand, p.x_stand]),
-        np.array([p.y_sit] * 3 + [p.y_sit + 0.3 * (ys - p.y_sit)] + [ys] * 3),
-        np.array([hs, hs, hs, np.radians(40.0), p.hat_stand, p.hat_stand, p.hat_stand]),
-    ]
+    """The optimiser's initial control points (three equal points open and close each path, one
+    middle point with a 40 deg trunk lean), re-timed by SHAPE so the trunk leans first."""
+    quick = mot.initial_paths(body, seat, foot_shift, duration)
     times = [mot.T_SIT_END + 0.05 + duration * s for s in SHAPE]
-    return mot.MotionPaths(times, vals, float(seat), p)
+    return mot.MotionPaths(times, quick.values, float(seat), quick.postures)
 
 
 def _spec(body, paths, name, pull_at=None, direction="backward", level="high"):
