@@ -54,7 +54,7 @@ from sts_monitor.core.basin.known_controller_trials import TrialDesign, generate
 from sts_monitor.core.basin.reference_data import STRATEGIES, SUBJECTS, StsSbReference
 from sts_monitor.core.basin.target_set import target_set
 from sts_monitor.core.basin.zonotope import Zonotope
-from sts_monitor.core.calibration.basin_recovery import containment, support_errors, unit_directions
+from sts_monitor.core.calibration.basin_recovery import SupportReference, containment, unit_directions
 from sts_monitor.core.calibration.pipeline import FitSettings, fit_basins
 from sts_monitor.core.calibration.population_prior import population_slope
 from sts_monitor.errors import StsMonitorError
@@ -136,6 +136,7 @@ def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
     n_max = max(cfg.counts)
     gen = generate_trials(true, XT, Z0, n_max, rng, TrialDesign(pull_share=cfg.pull_share), DURATIONS[strat])
     tb = build_basin(true, XT)
+    sref = SupportReference(tb, dirs)
     prior_K = population_slope(ref, strat, mass, exclude=(subj,))
     out: dict[str, Any] = {"controller": name, "draws": gen.initial_draws, "curve": {}, "errors": []}
 
@@ -145,7 +146,7 @@ def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
         except (StsMonitorError, BasinError, np.linalg.LinAlgError) as exc:
             out["errors"].append(f"{label}: {type(exc).__name__}: {exc}")
             return None
-        return stats(support_errors(tb, fb, dirs), rng)
+        return stats(sref.errors(fb), rng)
 
     for n in cfg.counts:
         tr = gen.trials[:n]
@@ -210,78 +211,91 @@ def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
         except StsMonitorError as exc:
             out["errors"].append(f"exploration {rho} fit: {exc}")
             continue
-        out["exploration"][rho] = {"vs_true": stats(support_errors(tb, fb, dirs), rng),
-                                   "vs_explored": stats(support_errors(build_basin(shrunk(true, rho), XT), fb, dirs), rng),
+        out["exploration"][rho] = {"vs_true": stats(sref.errors(fb), rng),
+                                   "vs_explored": stats(SupportReference(build_basin(shrunk(true, rho), XT), dirs)
+                                                        .errors(fb), rng),
                                    "draws": g2.initial_draws}
     out["seconds"] = time.perf_counter() - t_start
     out["cpu_seconds"] = time.process_time() - c_start
     return out
 
 
-def pooled(rows: list[dict[str, Any] | None]) -> dict[str, Any] | None:
-    rows = [r for r in rows if r is not None]
-    if not rows:
-        return None
-    sample = np.concatenate([r["_sample"] for r in rows])
-    return {"n_controllers": len(rows), "median": float(np.median(sample)), "p95": float(np.quantile(sample, 0.95)),
-            "max": max(r["max"] for r in rows), "max_out": max(r["max_out"] for r in rows),
-            "max_in": max(r["max_in"] for r in rows),
-            "median_of_controller_max": float(np.median([r["max"] for r in rows])),
-            "signed_median": float(np.median([r["signed_median"] for r in rows]))}
+def run_gains(task: tuple[int, str, str, Config]) -> dict[str, Any]:
+    """FF+FB (eq. 2.11) or LQR (eqs. 2.6-2.9) recovered from trials of a known controller.
 
+    FF+FB: the published controller. LQR: gains of the project's Riccati solution for weights drawn
+    log-uniformly in the middle half of the boxes (2.8)/(2.9) about the published nominal (the
+    published LQR gains were integrated forward, not a finite-horizon LQR, README of the data).
+    Initial states uniform in the true basin at t = 0 (a deterministic closed loop's basin is a
+    thin parallelotope, so the naive box would mostly miss it); input deviations of a share of the
+    subject's Input Bounds half-width (0 = exact controller), steered to X_T as for Input Bounds.
+    """
+    from sts_monitor.core.basin.controllers import LqrController
+    from sts_monitor.core.basin.fitting import Q_BOUNDS, R_BOUNDS, fit_fffb, fit_lqr, riccati_gains
+    from sts_monitor.core.basin.reachability import backward_reachable_sets
 
-def fmt(p: dict[str, Any] | None) -> str:
-    if p is None:
-        return "      (no fit)"
-    return (f"med {100 * p['median']:5.1f}  p95 {100 * p['p95']:5.1f}  max {100 * p['max']:6.1f}  "
-            f"out {100 * p['max_out']:6.1f}  in {100 * p['max_in']:5.1f}  (ctrl-max median {100 * p['median_of_controller_max']:5.1f})")
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--controllers", default="all", help="all, or a comma list like S01_N,S05_QS")
-    ap.add_argument("--counts", default="5,10,20,50,200")
-    ap.add_argument("--explorations", default="0.25,0.5,0.75", help="shares of the box below 1 ('' for none)")
-    ap.add_argument("--directions", type=int, default=300)
-    ap.add_argument("--containment-steps", type=int, default=4)
-    ap.add_argument("--containment-points", type=int, default=60)
-    ap.add_argument("--containment-lp", type=int, default=8, help="LPs per step and direction for undecided points")
-    ap.add_argument("--pull-share", type=float, default=0.0, help="share of pulled training trials (masked inputs)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--ref", default=str(REF))
-    ap.add_argument("--json-out", default="", help="also write every controller's figures here")
-    a = ap.parse_args()
-    if not os.path.isdir(a.ref):
-        print(f"reference data not found at {a.ref}", file=sys.stderr)
-        sys.exit(2)
-    cfg = Config(tuple(int(c) for c in a.counts.split(",")),
-                 tuple(float(r) for r in a.explorations.split(",") if r.strip()), a.directions,
-                 a.containment_steps, a.containment_points, a.containment_lp, a.pull_share, a.seed, a.ref)
-    pairs = [(s, st) for st in STRATEGIES for s in SUBJECTS]
-    if a.controllers != "all":
-        want = set(a.controllers.split(","))
-        pairs = [(s, st) for s, st in pairs if f"S{s:02d}_{st}" in want]
-    tasks = [(s, st, cfg) for s, st in pairs]
-    t0 = time.perf_counter()
-    load0 = os.getloadavg()[0]
-    results: list[dict[str, Any]] = []
-    if a.workers > 1 and len(tasks) > 1:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(max_workers=a.workers) as ex:
-            futs = [ex.submit(run_controller, t) for t in tasks]
-            for f in as_completed(futs):
-                results.append(f.result())
-                print(f"[fit_recovery] {len(results)}/{len(tasks)} {results[-1]['controller']} "
-                      f"{results[-1]['seconds']:.0f} s", file=sys.stderr, flush=True)
+    subj, strat, model, cfg = task
+    t_start, c_start = time.perf_counter(), time.process_time()
+    ref = StsSbReference(cfg.ref)
+    rng = np.random.default_rng([cfg.seed, subj, STRATEGIES.index(strat), 7 if model == "lqr" else 5])
+    dirs = unit_directions(cfg.directions, np.random.default_rng([cfg.seed, 99]))
+    XT = ref.target_set(subj, strat)
+    ib = ref.controller(subj, strat, "inputbounds")
+    half = (ib.b_ub - ib.b_lb) / 2.0
+    mass = ib.mass
+    out: dict[str, Any] = {"controller": f"S{subj:02d}_{strat}", "model": model, "rows": [], "errors": []}
+    if model == "fffb":
+        truth: Any = ref.controller(subj, strat, "fffb")
+        weights = None
     else:
-        for t in tasks:
-            results.append(run_controller(t))
-            print(f"[fit_recovery] {len(results)}/{len(tasks)} {results[-1]['controller']} "
-                  f"{results[-1]['seconds']:.0f} s", file=sys.stderr, flush=True)
-    results.sort(key=lambda r: r["controller"])
-    wall = time.perf_counter() - t0
+        lo = np.log10([b[0] for b in Q_BOUNDS] + [b[0] for b in R_BOUNDS])
+        hi = np.log10([b[1] for b in Q_BOUNDS] + [b[1] for b in R_BOUNDS])
+        th = lo + (hi - lo) * rng.uniform(0.25, 0.75, 5)
+        w = 10.0 ** th
+        weights = (np.array([1.0, w[0], w[1], w[2]]), w[3:])
+        pub = ref.controller(subj, strat, "lqr")
+        truth = LqrController(K=riccati_gains(mass, *weights), u_ff=pub.u_ff, x_nom=pub.x_nom, mass=mass)
+    z0 = backward_reachable_sets(truth, XT).point_sets[0]
+    Z0 = Zonotope(z0.center, z0.generators / 1.05)
+    sref = SupportReference(build_basin(truth, XT), dirs)
+    counts = (20, max(cfg.counts)) if model == "fffb" else (50,)
+    for sigma in ((0.0, 0.25, 0.5) if model == "fffb" else (0.0, 0.25)):
+        try:
+            gen = generate_trials(truth, XT, Z0, max(counts), rng, TrialDesign(), DURATIONS[strat],
+                                  offset_scale=np.maximum(sigma * half, 1e-9))
+        except StsMonitorError as exc:
+            out["errors"].append(f"sigma {sigma}: {exc}")
+            continue
+        for n in counts:
+            tr = gen.trials[:n]
+            X = np.stack([t.states for t in tr])
+            row: dict[str, Any] = {"sigma": sigma, "n": n}
+            try:
+                if model == "fffb":
+                    ctrl = fit_fffb(tr, mass)
+                else:
+                    fit = fit_lqr(tr, tr, mass)
+                    ctrl = fit.controller
+                    row["log10_weight_error"] = (np.log10(np.r_[fit.q_diag[1:], fit.r_diag])
+                                                 - np.log10(np.r_[weights[0][1:], weights[1]])).tolist()
+                    # the y block (Q33, Q44, R22) is decoupled from the x block: only its ratios count
+                    row["log10_ratio_error_y"] = [
+                        float(np.log10(fit.q_diag[2] / fit.r_diag[1]) - np.log10(weights[0][2] / weights[1][1])),
+                        float(np.log10(fit.q_diag[3] / fit.r_diag[1]) - np.log10(weights[0][3] / weights[1][1]))]
+                row["slope_error"] = slope_error(ctrl.K, truth.K)
+                row["support"] = stats(sref.errors(build_basin(ctrl, target_set(X[:, -1]))), rng)
+                row["support_true_XT"] = stats(sref.errors(build_basin(ctrl, XT)), rng)
+            except (StsMonitorError, BasinError, np.linalg.LinAlgError) as exc:
+                out["errors"].append(f"sigma {sigma} n {n}: {type(exc).__name__}: {exc}")
+                continue
+            out["rows"].append(row)
+    out["seconds"] = time.perf_counter() - t_start
+    out["cpu_seconds"] = time.process_time() - c_start
+    return out
+
+
+def report_ib(results: list[dict[str, Any]], cfg: Config) -> dict[str, Any]:
+    """Print the Input Bounds figures; return them for the JSON line."""
     n_max = max(cfg.counts)
     print(f"Fit recovery on {len(results)} published Input Bounds controllers ({n_max} successful trials each, "
           f"offsets exploring the whole box, pull share {cfg.pull_share}); support error = (h_fit - h_true) / "
@@ -322,21 +336,15 @@ def main() -> None:
     for rho in cfg.explorations:
         vt = pooled([r["exploration"].get(rho, {}).get("vs_true") for r in results])
         ve = pooled([r["exploration"].get(rho, {}).get("vs_explored") for r in results])
+        base = pooled([r["curve"][n_max]["today"] for r in results if rho in r["exploration"]])
+        if rho == cfg.explorations[0]:
+            print(f"Exploration of the box at n = {n_max} (today's fit; the controllers explored, full box: {fmt(base)})")
         expl[str(rho)] = {"vs_true": vt, "vs_explored": ve}
         print(f"  exploration {rho:.2f}: vs true basin {fmt(vt)}")
         print(f"                     vs basin of the explored box {fmt(ve)}")
-    errors = [e for r in results for e in r["errors"]]
-    if errors:
-        print(f"{len(errors)} fits failed (first: {errors[0]})")
-    cpu = sum(r["cpu_seconds"] for r in results)
-    print(f"Wall {wall:.0f} s with {a.workers} workers ({cpu:.0f} CPU-s in the workers); load average "
-          f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end")
-    if a.json_out:
-        with open(a.json_out, "w", encoding="utf-8") as fh:
-            json.dump([{k: v for k, v in r.items()} for r in results], fh, default=lambda o: None)
     top = curve[str(n_max)]["today"] or {}
     cor = curve[str(n_max)]["corrected"] or {}
-    print(json.dumps({
+    return {
         "ib_support_err_median": top.get("median"), "ib_support_err_max": top.get("max"),
         "ib_support_err_max_out": top.get("max_out"),
         "ib_true_in_fit": cont.get("today", {}).get("true_in_fit"),
@@ -348,10 +356,148 @@ def main() -> None:
                       for est, p in row.items()} for n, row in curve.items()},
         "exploration": {rho: {k: (None if p is None else {kk: p[kk] for kk in ("median", "max", "max_out", "max_in")})
                               for k, p in v.items()} for rho, v in expl.items()},
-        "slope_error": se, "offset_state_corr_median": corr,
-        "n_controllers": len(results), "trials": n_max, "wall_s": wall, "workers": a.workers,
-        "load_start": load0,
-    }))
+        "slope_error": se, "offset_state_corr_median": corr, "n_controllers": len(results), "trials": n_max,
+    }
+
+
+def report_gains(gains: list[dict[str, Any]]) -> dict[str, Any]:
+    """Print the FF+FB and LQR recovery figures; return them for the JSON line."""
+    out: dict[str, Any] = {}
+    for model in ("fffb", "lqr"):
+        rows = [(r["controller"], row) for r in gains if r["model"] == model for row in r["rows"]]
+        if not rows:
+            continue
+        out[model] = {}
+        title = "FF+FB (eq. 2.11, published controllers)" if model == "fffb" else \
+            "LQR (eqs. 2.6-2.9, known Q/R in the boxes)"
+        print(f"{title}, {len({c for c, _ in rows})} controllers; input deviation sigma = share of the subject's "
+              "Input Bounds half-width:")
+        for key in sorted({(row["sigma"], row["n"]) for _, row in rows}):
+            sel = [row for _, row in rows if (row["sigma"], row["n"]) == key]
+            se = float(np.median([row["slope_error"] for row in sel]))
+            sup = pooled([row["support"] for row in sel])
+            sup_t = pooled([row["support_true_XT"] for row in sel])
+            entry: dict[str, Any] = {"slope_error_median": se, "support": sup and {k: sup[k] for k in ("median", "max")},
+                                     "support_true_XT": sup_t and {k: sup_t[k] for k in ("median", "max")}}
+            line = f"  sigma {key[0]:.2f} n = {key[1]:3d}: gain error {100 * se:6.2f} %; basin {fmt(sup)}"
+            if model == "lqr":
+                we = np.median(np.abs([row["log10_weight_error"] for row in sel]), axis=0)
+                re = np.median(np.abs([row["log10_ratio_error_y"] for row in sel]), axis=0)
+                entry["log10_weight_error_median"] = we.tolist()
+                entry["log10_ratio_error_y_median"] = re.tolist()
+                line += (f"\n      |log10 error| Q22 {we[0]:.2f} Q33 {we[1]:.2f} Q44 {we[2]:.2f} R11 {we[3]:.2f} "
+                         f"R22 {we[4]:.2f}; ratios Q33/R22 {re[0]:.2f}, Q44/R22 {re[1]:.2f}")
+            print(line)
+            out[model][f"sigma{key[0]}_n{key[1]}"] = entry
+    return out
+
+
+def run_task(task: tuple[str, Any]) -> dict[str, Any]:
+    kind, args = task
+    return run_controller(args) if kind == "ib" else run_gains(args)
+
+
+def pooled(rows: list[dict[str, Any] | None]) -> dict[str, Any] | None:
+    rows = [r for r in rows if r is not None]
+    if not rows:
+        return None
+    sample = np.concatenate([r["_sample"] for r in rows])
+    return {"n_controllers": len(rows), "median": float(np.median(sample)), "p95": float(np.quantile(sample, 0.95)),
+            "max": max(r["max"] for r in rows), "max_out": max(r["max_out"] for r in rows),
+            "max_in": max(r["max_in"] for r in rows),
+            "median_of_controller_max": float(np.median([r["max"] for r in rows])),
+            "signed_median": float(np.median([r["signed_median"] for r in rows]))}
+
+
+def fmt(p: dict[str, Any] | None) -> str:
+    if p is None:
+        return "      (no fit)"
+    return (f"med {100 * p['median']:5.1f}  p95 {100 * p['p95']:5.1f}  max {100 * p['max']:6.1f}  "
+            f"out {100 * p['max_out']:6.1f}  in {100 * p['max_in']:5.1f}  (ctrl-max median {100 * p['median_of_controller_max']:5.1f})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--controllers", default="all", help="all, or a comma list like S01_N,S05_QS")
+    ap.add_argument("--counts", default="5,10,20,50,200")
+    ap.add_argument("--explorations", default="0.25,0.5,0.75", help="shares of the box below 1 ('' for none)")
+    ap.add_argument("--exploration-controllers", default="rotate",
+                    help="'rotate' (one strategy per subject, N/MT/QS in turn: 11 controllers), 'all', or a list")
+    ap.add_argument("--directions", type=int, default=300)
+    ap.add_argument("--containment-steps", type=int, default=4)
+    ap.add_argument("--containment-points", type=int, default=60)
+    ap.add_argument("--containment-lp", type=int, default=8, help="LPs per step and direction for undecided points")
+    ap.add_argument("--pull-share", type=float, default=0.0, help="share of pulled training trials (masked inputs)")
+    ap.add_argument("--models", default="ib,fffb,lqr", help="which controller models to recover")
+    ap.add_argument("--lqr-controllers", default="S01_N,S02_MT,S03_QS,S06_N,S08_MT,S10_QS",
+                    help="the LQR weight search is costly: these subject-strategies only ('all' for all)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--ref", default=str(REF))
+    ap.add_argument("--json-out", default="", help="also write every controller's figures here")
+    a = ap.parse_args()
+    if not os.path.isdir(a.ref):
+        print(f"reference data not found at {a.ref}", file=sys.stderr)
+        sys.exit(2)
+    cfg = Config(tuple(int(c) for c in a.counts.split(",")),
+                 tuple(float(r) for r in a.explorations.split(",") if r.strip()), a.directions,
+                 a.containment_steps, a.containment_points, a.containment_lp, a.pull_share, a.seed, a.ref)
+    pairs = [(s, st) for st in STRATEGIES for s in SUBJECTS]
+    if a.controllers != "all":
+        want = set(a.controllers.split(","))
+        pairs = [(s, st) for s, st in pairs if f"S{s:02d}_{st}" in want]
+    models = set(a.models.split(","))
+    lqr_pairs = pairs if a.lqr_controllers == "all" else [
+        (s, st) for s, st in pairs if f"S{s:02d}_{st}" in set(a.lqr_controllers.split(","))]
+    if a.exploration_controllers == "rotate":
+        explore = {f"S{s:02d}_{STRATEGIES[(s - 1) % 3]}" for s in SUBJECTS}
+    elif a.exploration_controllers == "all":
+        explore = {f"S{s:02d}_{st}" for s, st in pairs}
+    else:
+        explore = set(a.exploration_controllers.split(","))
+    no_expl = Config(cfg.counts, (), cfg.directions, cfg.containment_steps, cfg.containment_points,
+                     cfg.containment_lp, cfg.pull_share, cfg.seed, cfg.ref)
+    tasks: list[tuple[str, Any]] = [("ib", (s, st, cfg if f"S{s:02d}_{st}" in explore else no_expl))
+                                    for s, st in pairs if "ib" in models]
+    tasks += [("gain", (s, st, "fffb", cfg)) for s, st in pairs if "fffb" in models]
+    tasks += [("gain", (s, st, "lqr", cfg)) for s, st in lqr_pairs if "lqr" in models]
+    t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
+    done: list[dict[str, Any]] = []
+    if a.workers > 1 and len(tasks) > 1:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=a.workers) as ex:
+            futs = [ex.submit(run_task, t) for t in tasks]
+            for f in as_completed(futs):
+                done.append(f.result())
+                print(f"[fit_recovery] {len(done)}/{len(tasks)} {done[-1].get('model', 'ib')} {done[-1]['controller']} "
+                      f"{done[-1]['seconds']:.0f} s", file=sys.stderr, flush=True)
+    else:
+        for t in tasks:
+            done.append(run_task(t))
+            print(f"[fit_recovery] {len(done)}/{len(tasks)} {done[-1].get('model', 'ib')} {done[-1]['controller']} "
+                  f"{done[-1]['seconds']:.0f} s", file=sys.stderr, flush=True)
+    results = [r for r in done if "model" not in r]
+    gains = [r for r in done if "model" in r]
+    results.sort(key=lambda r: r["controller"])
+    wall = time.perf_counter() - t0
+    out: dict[str, Any] = {}
+    if results:
+        out.update(report_ib(results, cfg))
+    if gains:
+        out["gains"] = report_gains(gains)
+    errors = [e for r in done for e in r["errors"]]
+    if errors:
+        print(f"{len(errors)} fits failed (first: {errors[0]})")
+    cpu = sum(r["cpu_seconds"] for r in done)
+    print(f"Wall {wall:.0f} s with {a.workers} workers ({cpu:.0f} CPU-s in the workers); load average "
+          f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end")
+    if a.json_out:
+        with open(a.json_out, "w", encoding="utf-8") as fh:
+            json.dump(done, fh, default=lambda o: None)
+    out.update({"wall_s": wall, "workers": a.workers, "load_start": load0})
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

@@ -461,10 +461,13 @@ def read_session(paths: Iterable[Path | str], workers: int = 1, progress: bool =
     return session
 
 
-def trial_input(raw: RawTrial, labels: TrialLabels | None = None) -> Any:
+def trial_input(raw: RawTrial, labels: TrialLabels | None = None,
+                foot_origin: tuple[float, float] | None = None) -> Any:
     """The core's :class:`~sts_monitor.core.calibration.pipeline.TrialInput` of a raw trial.
 
     ``labels`` (e.g. from a sidecar CSV) override the ones in the bag's TRIAL_START detail.
+    ``foot_origin`` (lab x, z of the ball of the foot), if given, overrides the TRIAL_START
+    ``foot.mtp_x_m``; either is the basin origin of a trial without a toe marker.
 
     Raises
     ------
@@ -492,11 +495,34 @@ def trial_input(raw: RawTrial, labels: TrialLabels | None = None) -> Any:
         tv = raw.event_time(kind)
         if tv is not None:
             truth[key] = tv
+    origin, source, foot = foot_from_detail(d)
+    if foot_origin is not None:
+        origin, source = (float(foot_origin[0]), float(foot_origin[1])), "--foot-origin"
     return TrialInput(trial_id=raw.trial_id, subject=lab.subject or raw.subject, strategy=lab.strategy,
                       condition=lab.condition, outcome=lab.outcome, force_level=lab.force_level,
                       direction=lab.direction, marker_t=raw.marker_t, markers=raw.markers, visible=raw.visible,
                       com_t=raw.com_t, com_pos=raw.com_pos, cable_t=raw.cable_t, cable_fx=raw.cable_fx,
-                      pert_event_t=pert, truth=truth)
+                      pert_event_t=pert, truth=truth, foot_origin=origin, foot_origin_source=source,
+                      foot_labels=foot)
+
+
+def foot_from_detail(detail: dict[str, Any]) -> tuple[tuple[float, float] | None, str, dict[str, float]]:
+    """Ball of the foot (lab x, z) and foot landmarks from a TRIAL_START detail's ``foot`` object.
+
+    ``foot.mtp_x_m`` gives x; the height is ``foot.mtp_z_m`` when present, else 0 (the floor; a
+    toe marker sits a few cm higher, so a CoM-only fit's r_y differs from a marker fit's by that).
+    Returns ``(origin or None, source text, {heel_x, ankle_x, ankle_height} present)``.
+    """
+    f = detail.get("foot") if isinstance(detail, dict) else None
+    if not isinstance(f, dict) or not isinstance(f.get("mtp_x_m"), (int, float)):
+        return None, "", {}
+    z = float(f["mtp_z_m"]) if isinstance(f.get("mtp_z_m"), (int, float)) else 0.0
+    landmarks = {}
+    for key, name in (("heel_x", "heel_x_m"), ("ankle_x", "ankle_x_m"), ("ankle_height", "ankle_height_m")):
+        if isinstance(f.get(name), (int, float)):
+            landmarks[key] = float(f[name])
+    return (float(f["mtp_x_m"]), z), "TRIAL_START foot.mtp_x_m" + (", mtp_z_m" if "mtp_z_m" in f else
+                                                                    " (height 0 = floor)"), landmarks
 
 
 def subject_parameters(trials: list[RawTrial]) -> dict[str, dict[str, Any]]:

@@ -35,22 +35,40 @@ def unit_directions(n: int, rng: np.random.Generator, dim: int = 4) -> FloatArra
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def support_errors(true: StabilityBasin, fitted: StabilityBasin, directions: FloatArray) -> FloatArray:
-    """Support errors ``(S, D)`` of ``fitted`` against ``true`` (see the module docstring).
+class SupportReference:
+    """The true basin's side of :func:`support_errors`, computed once for many fitted basins.
 
     ``directions (D, 4)`` are unit vectors in half-width-scaled coordinates; at step ``k`` the
     physical direction is ``diag(1 / r_k) d`` with ``r_k`` the true set's interval-hull radius.
     """
-    if true.n_sets != fitted.n_sets:
-        raise ValueError(f"basins have {true.n_sets} and {fitted.n_sets} sets")
-    Gt, Gf = true.generators, fitted.generators
-    radius = np.abs(Gt).sum(axis=2)  # (S, 4)
-    radius = np.where(radius > 0, radius, 1.0)
-    dirs = directions[None, :, :] / radius[:, None, :]  # (S, D, 4)
-    spread_t = np.abs(np.einsum("sdi,sip->sdp", dirs, Gt)).sum(axis=2)
-    spread_f = np.abs(np.einsum("sdi,sip->sdp", dirs, Gf)).sum(axis=2)
-    shift = np.einsum("sdi,si->sd", dirs, fitted.centers - true.centers)
-    return (shift + spread_f - spread_t) / (2.0 * spread_t)
+
+    def __init__(self, true: StabilityBasin, directions: FloatArray) -> None:
+        radius = np.abs(true.generators).sum(axis=2)  # (S, 4)
+        radius = np.where(radius > 0, radius, 1.0)
+        self.n_sets = true.n_sets
+        self.dirs = np.ascontiguousarray(directions[None, :, :] / radius[:, None, :])  # (S, D, 4)
+        self.center_t = np.einsum("sdi,si->sd", self.dirs, true.centers)
+        self.spread_t = _spread(self.dirs, true.generators)
+
+    def errors(self, fitted: StabilityBasin) -> FloatArray:
+        """Support errors ``(S, D)`` of ``fitted`` (see the module docstring)."""
+        if fitted.n_sets != self.n_sets:
+            raise ValueError(f"basins have {self.n_sets} and {fitted.n_sets} sets")
+        shift = np.einsum("sdi,si->sd", self.dirs, fitted.centers) - self.center_t
+        return (shift + _spread(self.dirs, fitted.generators) - self.spread_t) / (2.0 * self.spread_t)
+
+
+def _spread(dirs: FloatArray, generators: FloatArray) -> FloatArray:
+    """``sum_i |d . g_i|`` per step and direction, by batched matrix products in chunks of steps."""
+    out = np.empty(dirs.shape[:2])
+    for a in range(0, dirs.shape[0], 20):
+        out[a:a + 20] = np.abs(np.matmul(dirs[a:a + 20], generators[a:a + 20])).sum(axis=2)
+    return out
+
+
+def support_errors(true: StabilityBasin, fitted: StabilityBasin, directions: FloatArray) -> FloatArray:
+    """Support errors ``(S, D)`` of ``fitted`` against ``true`` (see the module docstring)."""
+    return SupportReference(true, directions).errors(fitted)
 
 
 @dataclass(frozen=True)
@@ -136,7 +154,7 @@ def sample_uniform(bounds: MembershipBounds, n: int, rng: np.random.Generator, m
     G = bounds.generators
     _, axes = np.linalg.eigh(G @ G.T)
     half = np.abs(axes.T @ G).sum(axis=1)  # support of the zonotope along each principal axis
-    batch = max(8 * n, 256)
+    batch = max(20 * n, 512)
     cand = bounds.center + (rng.uniform(-1.0, 1.0, (batch, 4)) * half) @ axes.T
     inside, known, weight = bounds.inside_estimate(cand, rng, max_lp)
     keep = inside & known

@@ -475,12 +475,16 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
 
 def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str, ...] = CONTROLLERS,
                    dilations: tuple[float, ...] = DILATIONS, max_order: float = 200.0,
-                   lqr_starts: int = 3, gauge_method: str = "fast") -> GroupEvaluation:
+                   lqr_starts: int = 3, gauge_method: str = "fast", ib_slope: str = "paper",
+                   prior_slope: FloatArray | None = None) -> GroupEvaluation:
     """Leave-one-out evaluation of one subject and strategy (§2.5.3).
 
     Input Bounds is evaluated without dilation only (as in Table 5); the other types at every
     dilation in ``dilations``. ``gauge_method`` is passed to :func:`_check` (``"lp"`` is the slow
-    reference path: one LP per checked step).
+    reference path: one LP per checked step). ``ib_slope``/``prior_slope``: how the Input Bounds
+    slope is estimated (:class:`~sts_monitor.core.calibration.pipeline.FitSettings`); with the
+    prior slope a group of 5 successes is evaluated with folds of 4 training trials (the other
+    models that cannot be fitted from 4 are named in ``skipped``).
     """
     from sts_monitor.core.calibration.pipeline import CalibrationError, FitSettings, fit_basins
 
@@ -492,7 +496,8 @@ def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str,
     succ = [t for t in trials if t.success]
     fails = [t for t in trials if not t.success]
     where = f"subject {ge.subject} strategy {ge.strategy}"
-    settings = FitSettings(max_order=max_order, lqr_starts=lqr_starts, controllers=basin_types)
+    settings = FitSettings(max_order=max_order, lqr_starts=lqr_starts, controllers=basin_types, ib_slope=ib_slope,
+                           prior_slope=prior_slope)
     try:
         full = fit_basins([_to_prepared(t) for t in succ], mass, settings)
     except (CalibrationError, StsMonitorError) as exc:
@@ -536,11 +541,11 @@ def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str,
     return ge
 
 
-def _evaluate_task(args: tuple[list[EvalTrial], float, tuple[str, ...], tuple[float, ...], float, int]
-                   ) -> GroupEvaluation:
-    trials, mass, types, dils, max_order, lqr_starts = args
+def _evaluate_task(args: tuple[list[EvalTrial], float, tuple[str, ...], tuple[float, ...], float, int, str,
+                               FloatArray | None]) -> GroupEvaluation:
+    trials, mass, types, dils, max_order, lqr_starts, ib_slope, prior = args
     try:
-        return evaluate_group(trials, mass, types, dils, max_order, lqr_starts)
+        return evaluate_group(trials, mass, types, dils, max_order, lqr_starts, ib_slope=ib_slope, prior_slope=prior)
     except Exception as exc:  # one group must not stop the others; report it
         ge = GroupEvaluation(trials[0].subject if trials else "?", trials[0].strategy if trials else "?")
         ge.skipped.append(f"subject {ge.subject} strategy {ge.strategy}: evaluation failed: "
@@ -550,9 +555,19 @@ def _evaluate_task(args: tuple[list[EvalTrial], float, tuple[str, ...], tuple[fl
 
 def evaluate_all(groups: list[tuple[list[EvalTrial], float]], workers: int = 2, progress: bool = True,
                  basin_types: tuple[str, ...] = CONTROLLERS, dilations: tuple[float, ...] = DILATIONS,
-                 max_order: float = 200.0, lqr_starts: int = 3) -> list[GroupEvaluation]:
-    """Evaluate every ``(trials, mass)`` group in ``workers`` processes, progress on stderr."""
-    tasks = [(tr, m, basin_types, dilations, max_order, lqr_starts) for tr, m in groups]
+                 max_order: float = 200.0, lqr_starts: int = 3, ib_slope: str = "paper",
+                 prior_slopes: dict[tuple[str, str], FloatArray] | None = None) -> list[GroupEvaluation]:
+    """Evaluate every ``(trials, mass)`` group in ``workers`` processes, progress on stderr.
+
+    ``prior_slopes`` maps ``(subject, strategy)`` to the Input Bounds slope used with
+    ``ib_slope="prior"``.
+    """
+    def prior(tr: list[EvalTrial]) -> FloatArray | None:
+        if not tr or prior_slopes is None:
+            return None
+        return prior_slopes.get((tr[0].subject, tr[0].strategy))
+
+    tasks = [(tr, m, basin_types, dilations, max_order, lqr_starts, ib_slope, prior(tr)) for tr, m in groups]
     out: list[GroupEvaluation] = []
     t0 = time.perf_counter()
     n_trials = sum(len(t[0]) for t in tasks)

@@ -2,7 +2,8 @@
 
 Per trial (:func:`prepare_trial`): body CoM from markers (:mod:`body_com`, gaps filled or the trial
 rejected) or the recorded ``/sts/com``; basin origin at the trial's initial toe (MTP) marker
-(Holmes 2020 §2.2.1); 2 Hz zero-phase filtering and differentiation (§2.1.2); outcome from the
+(Holmes 2020 §2.2.1), or -- a CoM-only session without markers -- at the foot position the trial
+carries (the TRIAL_START label ``foot.mtp_x_m`` or a position the user gives); 2 Hz zero-phase filtering and differentiation (§2.1.2); outcome from the
 labels or, when absent, detected (§2.1.3). Per subject and strategy (:func:`segment_group`): the
 average nominal template and the segmentation of every trial (Appendix B), normalisation (eq. 2.4)
 and inverse dynamics with the perturbation masked (Remark 2.1). Then (:func:`fit_basins`): target
@@ -68,6 +69,9 @@ class TrialInput:
     cable_fx: FloatArray = field(default_factory=lambda: np.zeros(0))
     pert_event_t: float | None = None
     truth: dict[str, float] = field(default_factory=dict)  # optional ground truth: start, T, step, sit
+    foot_origin: tuple[float, float] | None = None  # lab (x, y) of the ball of the foot when no toe marker
+    foot_origin_source: str = ""  # where foot_origin came from (said in the fit report)
+    foot_labels: dict[str, float] = field(default_factory=dict)  # lab heel_x, ankle_x, ankle_height [m]
 
 
 @dataclass
@@ -85,6 +89,7 @@ class PreparedTrial:
     kin: Kinematics  # basin coordinates (origin at the initial toe marker)
     origin_lab: tuple[float, float]
     foot: dict[str, float]
+    origin_source: str
     pert_time: float | None
     pert_end: float | None
     step_time: float
@@ -140,6 +145,10 @@ def prepare_trial(ti: TrialInput, table: bc.SegmentTable, com_source: str = "mar
                   max_gap_s: float = bc.MAX_GAP_S) -> PreparedTrial:
     """CoM, origin, filtering and outcome of one trial.
 
+    The basin origin is the initial toe (MTP) marker when there is one, else ``ti.foot_origin``
+    (CoM-only sessions; ``PreparedTrial.origin_source`` says which). Without a toe marker steps
+    cannot be detected from the data: the labelled outcome and the bag's STEP event are used.
+
     Raises
     ------
     CalibrationError
@@ -147,22 +156,35 @@ def prepare_trial(ti: TrialInput, table: bc.SegmentTable, com_source: str = "mar
     """
     where = f"trial {ti.trial_id}"
     notes: list[str] = []
-    if "toe" not in ti.markers:
-        raise CalibrationError(f"{where}: no 'toe' marker, so the basin origin (ball of the foot) is unknown")
     t = np.asarray(ti.marker_t, dtype=float)
-    toe_filled, toe_gaps = bc.fill_gaps(t, ti.markers["toe"], ti.visible.get("toe", np.ones(t.size, bool)), "toe",
-                                        max_gap_s)
-    origin = _initial(t, toe_filled)
-    if not np.all(np.isfinite(origin)):
-        raise CalibrationError(f"{where}: the toe marker is never visible at the start of the trial")
+    toe_filled: FloatArray | None = None
     foot: dict[str, float] = {"toe_x": 0.0}
-    for name in ("heel", "ankle"):
-        if name in ti.markers:
-            p0 = _initial(t, np.where(ti.visible.get(name, np.ones(t.size, bool))[:, None], ti.markers[name], np.nan))
-            if np.all(np.isfinite(p0)):
-                foot[f"{name}_x"] = float(p0[0] - origin[0])
-                if name == "ankle":
-                    foot["ankle_height"] = float(p0[1] - origin[1])
+    if "toe" in ti.markers:
+        toe_filled, _ = bc.fill_gaps(t, ti.markers["toe"], ti.visible.get("toe", np.ones(t.size, bool)),
+                                            "toe", max_gap_s)
+        origin = _initial(t, toe_filled)
+        if not np.all(np.isfinite(origin)):
+            raise CalibrationError(f"{where}: the toe marker is never visible at the start of the trial")
+        origin_source = "initial toe (MTP) marker"
+        for name in ("heel", "ankle"):
+            if name in ti.markers:
+                p0 = _initial(t, np.where(ti.visible.get(name, np.ones(t.size, bool))[:, None], ti.markers[name],
+                                          np.nan))
+                if np.all(np.isfinite(p0)):
+                    foot[f"{name}_x"] = float(p0[0] - origin[0])
+                    if name == "ankle":
+                        foot["ankle_height"] = float(p0[1] - origin[1])
+    elif ti.foot_origin is not None and np.all(np.isfinite(ti.foot_origin)):
+        origin = np.asarray(ti.foot_origin, dtype=float)
+        origin_source = ti.foot_origin_source or "given foot origin"
+        for name in ("heel", "ankle"):
+            if f"{name}_x" in ti.foot_labels:
+                foot[f"{name}_x"] = float(ti.foot_labels[f"{name}_x"] - origin[0])
+        if "ankle_height" in ti.foot_labels:
+            foot["ankle_height"] = float(ti.foot_labels["ankle_height"] - origin[1])
+    else:
+        raise CalibrationError(f"{where}: no 'toe' marker and no foot position, so the basin origin (ball of the "
+                               "foot) is unknown; give it as the TRIAL_START label foot.mtp_x_m or --foot-origin")
     if com_source == "markers":
         com, valid, report = bc.com_from_markers(t, ti.markers, ti.visible, table, max_gap_s)
         if report.gaps:
@@ -197,7 +219,7 @@ def prepare_trial(ti: TrialInput, table: bc.SegmentTable, com_source: str = "mar
         if p2 is not None and ti.cable_t.size > 10:
             notes.append(f"{where}: labelled {ti.condition} but /sts/cable_force shows a pull at {p2:.2f} s "
                          "(mislabelled?)")
-    toe_x = toe_filled[:, 0] if np.isfinite(toe_filled[:, 0]).sum() > 2 else None
+    toe_x = toe_filled[:, 0] if toe_filled is not None and np.isfinite(toe_filled[:, 0]).sum() > 2 else None
     try:
         det = detect_outcome(t, toe_x, tc, pos[:, 1], vel)
     except OutcomeError as exc:
@@ -221,7 +243,7 @@ def prepare_trial(ti: TrialInput, table: bc.SegmentTable, com_source: str = "mar
     return PreparedTrial(trial_id=ti.trial_id, subject=ti.subject, strategy=ti.strategy, condition=ti.condition,
                          outcome=outcome, outcome_source=source, force_level=ti.force_level,
                          direction=ti.direction, kin=kin, origin_lab=(float(origin[0]), float(origin[1])),
-                         foot=foot, pert_time=pert, pert_end=pert_end, step_time=step_t, sit_time=sit_t,
+                         foot=foot, origin_source=origin_source, pert_time=pert, pert_end=pert_end, step_time=step_t, sit_time=sit_t,
                          truth=dict(ti.truth), notes=notes)
 
 
@@ -317,14 +339,26 @@ def segment_group(trials: list[PreparedTrial], mass: float, subject: str, strate
 
 # --------------------------------------------------------------------------------------------- fit
 
+#: How the Input Bounds slope is estimated: Definition 2.2 (the paper's constrained least squares,
+#: the default), the narrowest enclosing band (not biased by the feedback correlation of inputs and
+#: states), or a given slope (``FitSettings.prior_slope``, e.g. the population prior) with the offsets
+#: from the trials.
+IB_SLOPES = ("paper", "band", "prior")
+#: Fewer successful trials than this: the Definition 2.2 slope is not identified (5 unknowns per
+#: knot and axis; at 5 trials it interpolates them and the band has zero width).
+MIN_SLOPE_TRIALS = 5
+
 
 @dataclass
 class FitSettings:
-    """Settings of the basin computation (see ``backward_reachable_sets``)."""
+    """Settings of the basin computation (see ``backward_reachable_sets``) and of the Input Bounds slope."""
 
     max_order: float = 200.0
     lqr_starts: int = 3
     controllers: tuple[str, ...] = CONTROLLERS
+    ib_slope: str = "paper"
+    prior_slope: FloatArray | None = None  # (201, 2, 4), with ib_slope "prior"
+    target_orientation: str = "principal"  # X_T box axes: "principal" (the paper's) or "min_volume"
 
 
 def normalised_trials(trials: list[PreparedTrial]) -> list[Any]:
@@ -399,14 +433,19 @@ def fit_basins(successes: list[PreparedTrial], mass: float, settings: FitSetting
     from sts_monitor.core.basin.zonotope import stack_padded
 
     settings = FitSettings() if settings is None else settings
-    if len(successes) < 5:
-        raise CalibrationError(f"{len(successes)} successful trial(s); at least 5 are needed to fit the controllers")
+    if target is None and len(successes) < 5:
+        raise CalibrationError(f"{len(successes)} successful trial(s); at least 5 are needed for the target set "
+                               "X_T (a 4-D box) and the controllers")
+    if not successes:
+        raise CalibrationError("no successful trial to fit the controllers from")
+    if settings.ib_slope not in IB_SLOPES:
+        raise CalibrationError(f"unknown Input Bounds slope {settings.ib_slope!r}; use one of {', '.join(IB_SLOPES)}")
     nts = normalised_trials(successes)
     X = np.stack([n.states for n in nts])
     if target is None:
-        target = target_set(X[:, -1])
+        target = target_set(X[:, -1], orientation=settings.target_orientation)  # type: ignore[arg-type]
     basins: dict[str, StabilityBasin] = {}
-    info: dict[str, Any] = {"n_trials": len(successes)}
+    info: dict[str, Any] = {"n_trials": len(successes), "ib_slope": settings.ib_slope}
     weights = lqr_weights
     errors: dict[str, str] = {}
 
@@ -418,8 +457,24 @@ def fit_basins(successes: list[PreparedTrial], mass: float, settings: FitSetting
         except StsMonitorError as exc:  # one controller failing must not lose the others
             errors[name] = f"{type(exc).__name__}: {exc}"
 
-    attempt("inputbounds", lambda: build_basin(fit_input_bounds_standardised(nts, mass), target,
-                                               {"controller": "inputbounds"}, max_order=settings.max_order))
+    def input_bounds() -> StabilityBasin:
+        from sts_monitor.core.basin.input_bounds_band import band_about_slope, narrowest_band
+
+        if settings.ib_slope == "prior":
+            if settings.prior_slope is None:
+                raise CalibrationError("Input Bounds slope 'prior' needs FitSettings.prior_slope")
+            ctrl = band_about_slope(nts, mass, settings.prior_slope)
+        elif len(successes) < MIN_SLOPE_TRIALS:
+            raise CalibrationError(f"{len(successes)} training trial(s): the Input Bounds slope (Definition 2.2) "
+                                   f"is not identified below {MIN_SLOPE_TRIALS}; use the population prior slope")
+        elif settings.ib_slope == "band":
+            ctrl = narrowest_band(nts, mass)
+        else:
+            ctrl = fit_input_bounds_standardised(nts, mass)
+        return build_basin(ctrl, target, {"controller": "inputbounds", "ib_slope": settings.ib_slope},
+                           max_order=settings.max_order)
+
+    attempt("inputbounds", input_bounds)
     attempt("fffb", lambda: build_basin(fit_fffb(nts, mass), target, {"controller": "fffb"},
                                         max_order=settings.max_order))
 
