@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sts_monitor.core.basin.stability_basin import StabilityBasin
+from sts_monitor.core.basin.target_set import BoxOrientation
 from sts_monitor.core.body import whole_body_com as bc
 from sts_monitor.core.body.offline_filter import FilterError, filter_and_differentiate, sample_rate
 from sts_monitor.core.segmentation.outcome import OutcomeError, detect_outcome
@@ -358,7 +359,7 @@ class FitSettings:
     controllers: tuple[str, ...] = CONTROLLERS
     ib_slope: str = "paper"
     prior_slope: FloatArray | None = None  # (201, 2, 4), with ib_slope "prior"
-    target_orientation: str = "principal"  # X_T box axes: "principal" (the paper's) or "min_volume"
+    target_orientation: BoxOrientation = "principal"  # X_T box axes: "principal" (the paper's) or "min_volume"
 
 
 def normalised_trials(trials: list[PreparedTrial]) -> list[Any]:
@@ -443,7 +444,7 @@ def fit_basins(successes: list[PreparedTrial], mass: float, settings: FitSetting
     nts = normalised_trials(successes)
     X = np.stack([n.states for n in nts])
     if target is None:
-        target = target_set(X[:, -1], orientation=settings.target_orientation)  # type: ignore[arg-type]
+        target = target_set(X[:, -1], orientation=settings.target_orientation)
     basins: dict[str, StabilityBasin] = {}
     info: dict[str, Any] = {"n_trials": len(successes), "ib_slope": settings.ib_slope}
     weights = lqr_weights
