@@ -15,16 +15,20 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from rosbags.interfaces import ConnectionExtRosbag2, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore as _rosbags_typestore
 from rosbags.typesys.store import Typestore
 
 from sts_monitor.errors import StsMonitorError
+from sts_monitor.messages.qos import DURABILITIES, HISTORIES, RELIABILITIES, QosSpec, offered_qos
 
 MSG_PACKAGE = "sts_monitor_msgs"
 MSG_NAMES = ("MarkerSet", "ComState", "BalanceState", "RiskAlert", "TrialEvent", "PerturbationCommand")
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+#: The ROS distribution our bags are written for (rosbags would write "rosbags").
+ROS_DISTRO = "jazzy"
 
 
 class BagError(StsMonitorError):
@@ -104,11 +108,53 @@ def new_msg(msgtype: str, **fields: Any) -> Any:
     return cls(**fields)
 
 
+def _qos_time(ns: int) -> QosTime:
+    return QosTime(sec=int(ns) // 1_000_000_000, nsec=int(ns) % 1_000_000_000)
+
+
+def rosbags_qos(spec: QosSpec) -> Qos:
+    """The rosbags ``Qos`` record of a :class:`QosSpec` (what ``metadata.yaml`` stores per profile)."""
+    return Qos(history=QosHistory[spec.history.upper()], depth=int(spec.depth),
+               reliability=QosReliability[spec.reliability.upper()],
+               durability=QosDurability[spec.durability.upper()],
+               deadline=_qos_time(spec.deadline_ns), lifespan=_qos_time(spec.lifespan_ns),
+               liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_qos_time(spec.liveliness_lease_ns),
+               avoid_ros_namespace_conventions=False)
+
+
+def qos_spec(q: Qos) -> QosSpec | None:
+    """A rosbags ``Qos`` read from a bag as a :class:`QosSpec`; None when its reliability or
+    durability is not one a publisher can offer (system default, unknown)."""
+    rel, dur = RELIABILITIES.get(q.reliability.name.lower()), DURABILITIES.get(q.durability.name.lower())
+    if rel is None or dur is None:
+        return None
+    return QosSpec(rel, dur, int(q.depth), HISTORIES.get(q.history.name.lower(), "unknown"),
+                   q.deadline.sec * 1_000_000_000 + q.deadline.nsec, q.lifespan.sec * 1_000_000_000 + q.lifespan.nsec,
+                   q.liveliness_lease_duration.sec * 1_000_000_000 + q.liveliness_lease_duration.nsec)
+
+
+def _jazzy_metadata(text: str) -> str:
+    """rosbags' bag metadata with the ROS distribution it is written for instead of ``rosbags``."""
+    return text.replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}")
+
+
+def bag_folder(path: Path | str) -> Path:
+    """The folder a bag written to ``path`` is: a rosbag2 bag is a folder (``metadata.yaml`` beside
+    its storage file), so ``out.mcap`` (or ``out.db3``) names the folder ``out`` holding ``out.mcap``,
+    not ``out.mcap/out.mcap.mcap``."""
+    p = Path(path)
+    return p.with_suffix("") if p.suffix in (".mcap", ".db3") else p
+
+
 @dataclass
 class BagWriter:
-    """Write messages to a new rosbag2 bag (a folder) as a context manager.
+    """Write messages to a new rosbag2 bag (a folder, :func:`bag_folder` of ``path``) as a context manager.
 
     Connections are added on first use of a topic; a topic keeps the type it was first written with.
+    Each connection records the QoS its publisher offers (``offered_qos_profiles``): the one given
+    with the first message, else sts_monitor's own for the topic (:mod:`sts_monitor.messages.qos`),
+    so ``ros2 bag play`` offers what the live node did. The metadata (``metadata.yaml`` and the
+    MCAP's own copy) says ``ros_distro: jazzy``.
     ``compression="zstd"`` compresses the storage's chunks (MCAP: about threefold for 480 Hz markers);
     readers decompress transparently.
     """
@@ -122,7 +168,7 @@ class BagWriter:
     def __enter__(self) -> "BagWriter":
         if self.storage not in STORAGES:
             raise BagError(f"Unknown storage {self.storage!r}; use one of {sorted(STORAGES)}")
-        path = Path(self.path)
+        path = self.path = bag_folder(self.path)
         if path.exists():
             raise BagError(f"The bag {path} already exists; remove it or choose another path")
         self._writer = Writer(path, version=9, storage_plugin=STORAGES[self.storage])
@@ -131,15 +177,43 @@ class BagWriter:
                 raise BagError(f"Unknown compression {self.compression!r}; use 'zstd' or None")
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
+        storage = self._writer.storage
+        if storage is not None:  # the metadata the storage embeds (MCAP "rosbag2" record, sqlite3 table)
+            close = storage.close
+            # wrapped on this instance only (rosbags has no hook for the distro it writes; its storage
+            # classes declare close as a method, hence the untyped handle)
+            patched: Any = storage
+            patched.close = lambda version, metadata: close(version, _jazzy_metadata(metadata))
         return self
 
     def __exit__(self, *exc: object) -> None:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+            meta = Path(self.path) / "metadata.yaml"
+            meta.write_text(_jazzy_metadata(meta.read_text()))
 
-    def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any) -> None:
-        """Serialise ``msg`` (a rosbags message of ``msgtype``) and write it at ``stamp_ns``."""
+    @property
+    def is_open(self) -> bool:
+        """Between ``__enter__`` and ``__exit__``."""
+        return self._writer is not None
+
+    def _connection(self, topic: str, msgtype: str, qos: list[QosSpec] | None) -> Any:
+        assert self._writer is not None
+        if qos is None:
+            own = offered_qos(topic)
+            qos = [own] if own is not None else []
+        conn = self._writer.add_connection(topic, msgtype, typestore=get_typestore(),
+                                           offered_qos_profiles=[rosbags_qos(q) for q in qos])
+        self._connections[topic] = conn
+        return conn
+
+    def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any, qos: list[QosSpec] | None = None) -> None:
+        """Serialise ``msg`` (a rosbags message of ``msgtype``) and write it at ``stamp_ns``.
+
+        ``qos``: the profiles the topic's publishers offered (used with the topic's first message;
+        default: sts_monitor's own for the topic).
+        """
         if self._writer is None:
             raise BagError(f"The bag {self.path} is not open; use BagWriter as a context manager")
         store = get_typestore()
@@ -147,20 +221,18 @@ class BagWriter:
         if conn is None:
             if msgtype not in store.types:
                 raise BagError(f"Unknown message type {msgtype!r} for topic {topic}")
-            conn = self._writer.add_connection(topic, msgtype, typestore=store)
-            self._connections[topic] = conn
+            conn = self._connection(topic, msgtype, qos)
         elif conn.msgtype != msgtype:
             raise BagError(f"Topic {topic} was opened as {conn.msgtype}, not {msgtype}")
         self._writer.write(conn, int(stamp_ns), store.serialize_cdr(msg, msgtype))
 
-    def write_raw(self, topic: str, msgtype: str, stamp_ns: int, data: bytes) -> None:
-        """Write already serialised CDR bytes (e.g. from ``rclpy.serialization``)."""
+    def write_raw(self, topic: str, msgtype: str, stamp_ns: int, data: bytes, qos: list[QosSpec] | None = None) -> None:
+        """Write already serialised CDR bytes (e.g. from ``rclpy.serialization``); ``qos`` as in :meth:`write`."""
         if self._writer is None:
             raise BagError(f"The bag {self.path} is not open; use BagWriter as a context manager")
         conn = self._connections.get(topic)
         if conn is None:
-            conn = self._writer.add_connection(topic, msgtype, typestore=get_typestore())
-            self._connections[topic] = conn
+            conn = self._connection(topic, msgtype, qos)
         self._writer.write(conn, int(stamp_ns), data)
 
 
@@ -192,6 +264,21 @@ class BagReader:
         """Topic name → message type of every connection in the bag."""
         assert self._reader is not None, "BagReader is not open"
         return {c.topic: c.msgtype for c in self._reader.connections}
+
+    def offered_qos(self, topic: str) -> list[QosSpec]:
+        """The QoS profiles the bag says ``topic``'s publishers offered (empty when it does not say)."""
+        assert self._reader is not None, "BagReader is not open"
+        out: list[QosSpec] = []
+        for c in self._reader.connections:
+            if c.topic == topic and isinstance(c.ext, ConnectionExtRosbag2):
+                out.extend(q for q in map(qos_spec, c.ext.offered_qos_profiles) if q is not None)
+        return out
+
+    @property
+    def ros_distro(self) -> str | None:
+        """The ``ros_distro`` of the bag's metadata."""
+        assert self._reader is not None, "BagReader is not open"
+        return self._reader.ros_distro
 
     @property
     def message_counts(self) -> dict[str, int]:

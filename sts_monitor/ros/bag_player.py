@@ -1,7 +1,10 @@
 """bag_player: play a rosbag2 bag (MCAP or sqlite3) into DDS in real time, where ``ros2 bag`` is absent.
 
 Messages are published as the bag holds them (serialised CDR, header stamps untouched), paced by
-their bag times (``--rate`` 1 = real time, 0 = as fast as possible). Topics the live pipeline
+their bag times (``--rate`` 1 = real time, 0 = as fast as possible), each topic with the QoS its
+recorded publishers offered (``offered_qos_profiles`` of the bag's metadata, as ``ros2 bag play``
+does; an explicit ``--reliability`` overrides it, keeping a recorded transient-local durability).
+Topics the live pipeline
 produces itself are not played by default (``/sts/com``, ``/sts/balance_state``, ``/sts/alert``,
 ``/diagnostics``); the synthesiser's ground-truth ``/sts/trial_events`` go to
 ``/sts/ground_truth/trial_events`` so they cannot be mistaken for the monitor's. Before playing it
@@ -42,8 +45,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="TOPIC:P:S, wait until the graph shows P publishers and S subscribers of TOPIC")
     p.add_argument("--wait-timeout", type=float, default=60.0)
     p.add_argument("--settle", type=float, default=0.5, help="seconds to wait after matching, before playing")
-    p.add_argument("--reliability", default="best_effort", choices=["best_effort", "reliable"])
-    p.add_argument("--depth", type=int, default=10)
+    p.add_argument("--reliability", default=None, choices=["best_effort", "reliable"],
+                   help="reliability of every played topic (default: what the bag recorded its publishers "
+                        "offered; best_effort where it recorded nothing)")
+    p.add_argument("--depth", type=int, default=10, help="keep-last depth (at least this)")
     p.add_argument("--linger", type=float, default=2.0, help="seconds to stay up after the last message")
     p.add_argument("--until", type=float, default=None, help="play only the first this many seconds (bag time)")
     p.add_argument("--set-strategy", default="",
@@ -58,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from sts_monitor.io.bags import BagReader
+    from sts_monitor.ros_support.node_common import rclpy_qos
 
     argv = sys.argv[1:] if argv is None else argv
     ros_args: list[str] = []
@@ -69,13 +75,23 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=["bag_player", *ros_args])
     node = rclpy.create_node("bag_player")
     rel = ReliabilityPolicy.RELIABLE if args.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
-    q = QoSProfile(depth=args.depth, reliability=rel, history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
     counts: dict[str, int] = {}
     try:
         with BagReader(args.bag) as reader:
             topics = {t: ty for t, ty in reader.topics.items()
                       if t not in skip and (args.topics is None or t in args.topics)}
-            pubs = {t: node.create_publisher(msg_class(ty), DEFAULT_REMAP.get(t, t), q) for t, ty in topics.items()}
+            pubs = {}
+            for t, ty in topics.items():
+                recorded = reader.offered_qos(t)  # transient local stays transient local
+                latched = any(r.durability == "transient_local" for r in recorded)
+                if recorded and args.reliability is None:
+                    prof = rclpy_qos(next(r for r in recorded if r.durability == "transient_local") if latched
+                                     else recorded[0])
+                else:
+                    prof = QoSProfile(depth=args.depth, reliability=rel, history=HistoryPolicy.KEEP_LAST,
+                                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+                prof.depth = max(prof.depth, args.depth)
+                pubs[t] = node.create_publisher(msg_class(ty), DEFAULT_REMAP.get(t, t), prof)
             strategy_cli = None
             if args.set_strategy:
                 from rclpy.serialization import deserialize_message
@@ -141,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
                             if args.rate > 0 else 0.0  # keep pacing from here on
                 pubs[topic].publish(data)
                 counts[topic] = counts.get(topic, 0) + 1
+            print(f"bag_player: played {sum(counts.values())} messages; staying up {args.linger:g} s", flush=True)
             end = time.monotonic() + args.linger
             while time.monotonic() < end:
                 rclpy.spin_once(node, timeout_sec=0.05)

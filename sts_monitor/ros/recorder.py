@@ -1,6 +1,8 @@
 """recorder: record topics from DDS into a new MCAP bag (rosbags writer), where ``ros2 bag`` is absent.
 
-Each message is stored as received (serialised CDR) at its receive time. Stops on SIGINT/SIGTERM,
+Each message is stored as received (serialised CDR) at its receive time, and each topic with the
+QoS profiles its publishers offered (read from the graph when its first message arrives, as
+``ros2 bag record`` does), so a played-back ``/sts/alert`` is transient local again. Stops on SIGINT/SIGTERM,
 after ``--idle-exit`` seconds without a message other than /diagnostics (once one has arrived), or after ``--duration``.
 Prints the per-topic counts as one JSON line on exit. It prints ``recorder: ready`` once its
 subscriptions exist, so a script can start the player after it.
@@ -30,7 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from sts_monitor.io.bags import BagWriter
+    from sts_monitor.messages.qos import QosSpec
     from sts_monitor.ros.bag_player import msg_class
+    from sts_monitor.ros_support.node_common import spec_of
 
     argv = sys.argv[1:] if argv is None else argv
     ros_args: list[str] = []
@@ -66,7 +70,11 @@ def main(argv: list[str] | None = None) -> int:
                                else DurabilityPolicy.VOLATILE)
 
                 def cb(data: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
-                    writer.write_raw(topic, msgtype, time.time_ns(), data)
+                    offered: list[QosSpec] | None = None
+                    if topic not in counts:  # the publishers' QoS, once, as the bag's connection is made
+                        infos = node.get_publishers_info_by_topic(topic)
+                        offered = [q for q in (spec_of(i.qos_profile) for i in infos) if q is not None] or None
+                    writer.write_raw(topic, msgtype, time.time_ns(), data, qos=offered)
                     counts[topic] = counts.get(topic, 0) + 1
                     if topic != Topic.DIAGNOSTICS:  # periodic: would keep an idle recorder alive
                         last["t"] = time.monotonic()

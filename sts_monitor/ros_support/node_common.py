@@ -18,10 +18,36 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-DIAG_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-ALERT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                       history=HistoryPolicy.KEEP_LAST)
-EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+from sts_monitor.messages import qos as topic_qos
+from sts_monitor.messages.qos import QosSpec
+
+
+def rclpy_qos(spec: QosSpec) -> QoSProfile:
+    """The rclpy ``QoSProfile`` of a :class:`~sts_monitor.messages.qos.QosSpec` (history ``unknown``
+    becomes keep last; depth at least 1)."""
+    return QoSProfile(depth=max(1, int(spec.depth)),
+                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                                  else DurabilityPolicy.VOLATILE),
+                      history=HistoryPolicy.KEEP_ALL if spec.history == "keep_all" else HistoryPolicy.KEEP_LAST)
+
+
+def spec_of(profile: QoSProfile) -> QosSpec | None:
+    """A :class:`QosSpec` of an rclpy profile (e.g. a publisher's, from the graph); None when its
+    reliability or durability is not a definite one."""
+    rel = topic_qos.RELIABILITIES.get(profile.reliability.name.lower())
+    dur = topic_qos.DURABILITIES.get(profile.durability.name.lower())
+    if rel is None or dur is None:
+        return None
+    return QosSpec(rel, dur, int(profile.depth), topic_qos.HISTORIES.get(profile.history.name.lower(), "unknown"),
+                   profile.deadline.nanoseconds, profile.lifespan.nanoseconds,
+                   profile.liveliness_lease_duration.nanoseconds)
+
+
+DIAG_QOS = rclpy_qos(topic_qos.DIAGNOSTICS)
+ALERT_QOS = rclpy_qos(topic_qos.ALERT)
+EVENT_QOS = rclpy_qos(topic_qos.EVENTS)
 
 
 def qos(reliability: str, depth: int) -> QoSProfile:
