@@ -31,6 +31,10 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        # the demo subject profile and session: `sts-monitor demo` and `replay` run from an install
+        # (found through sts_monitor.io.package_data, not relative to the source tree)
+        (f"share/{PACKAGE}/config/demo_profile", sorted(glob("config/demo_profile/*"))),
+        (f"share/{PACKAGE}/bags/demo_session", sorted(glob("bags/demo_session/*"))),
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
         (f"share/{PACKAGE}/security", sorted(glob("security/*.xml"))),
     ],

@@ -1,7 +1,7 @@
 # balance_monitor: ComState (+ cable force, seat force, toe marker) -> BalanceState / RiskAlert /
 # TrialEvent. Values are the defaults of sts_monitor/io/node_params.py (BALANCE_PARAMS); `sts-monitor
 # replay --params` reads this same file, so a replay is configured exactly like the live node.
-balance_monitor:
+/**/balance_monitor:   # any namespace (a bare "balance_monitor:" would not apply under namespace:=rig1)
   ros__parameters:
     profile: ""               # subject profile (.npz from `sts-monitor fit`); '' = UNKNOWN until LoadProfile
     strategy: "N"             # N | MT | QS
@@ -34,7 +34,8 @@ balance_monitor:
       enter_s: 0.00625        # a more severe level once asked for this long (3 samples at 480 Hz) [s]
       exit_s: 0.05            # a milder level once clear this long (24 samples at 480 Hz) [s]
       map_caution: true       # an unstable Pai-Patton state raises CAUTION
-    trial_start_topic: "/sts/perturbation/cue"  # TRIAL_STARTs here name the trials on every output ('' = none)
+    trial_start_topic: "sts/perturbation/cue"  # TRIAL_STARTs here name the trials on every output ('' = none);
+                                               # relative: in the node's namespace
     use_markers_for_step: true
     input_reliability: "best_effort"  # sensor data QoS in; "reliable" for lossless recording/tests
     input_depth: 10

@@ -1,6 +1,6 @@
 # com_estimator: MarkerSet (/sts/markers) -> ComState (/sts/com). Values are the defaults of
 # sts_monitor/io/node_params.py (COM_PARAMS), written out so a lab can see and change them.
-com_estimator:
+/**/com_estimator:     # any namespace
   ros__parameters:
     rate_hz: 480.0            # nominal marker frame rate [Hz]
     window_s: 0.24            # causal quadratic (Savitzky-Golay) window [s]

@@ -1,7 +1,7 @@
 # Parameters of sts_monitor's perturbation_manager node (and the simulated rig driver).
 # python -m sts_monitor.ros.perturbation_manager_node --ros-args --params-file config/perturbation_manager.yaml
 # Interlock limits are read-only at run time: change them here and restart.
-perturbation_manager:
+/**/perturbation_manager:   # any namespace
   ros__parameters:
     protocol_file: config/perturbation_protocol.yaml
     log_dir: perturbation_log            # resumed on restart; refused if written for another protocol
@@ -24,7 +24,7 @@ perturbation_manager:
     cue_timeout_s: 20.0
     settle_after_standing_s: 4.0         # no TRIAL_END this long after STANDING: call it a success (a later STEP/SIT still counts until then)
     trial_timeout_s: 15.0
-    monitor_strategy_service: /balance_monitor/set_strategy   # 'none' = do not switch the monitor
+    monitor_strategy_service: balance_monitor/set_strategy   # 'none' = do not switch the monitor (relative: same namespace)
     exit_when_complete: false
     autostart: true                      # configure + activate at start (false: an operator or launch file does)
     # --- rig link and in-band checks (docs/safety.md) ---
@@ -34,7 +34,7 @@ perturbation_manager:
     max_stamp_age_s: 2.0                 # a balance state stamped older / further ahead is suspect (disarm)
     max_stamp_future_s: 0.05
 
-rig_driver_sim:
+/**/rig_driver_sim:   # any namespace
   ros__parameters:
     rate_hz: 250.0
     max_force: 400.0                     # the rig's own limit on the peak tension [N]

@@ -32,8 +32,20 @@ from sts_monitor.io.protocol_file import load_protocol
 from sts_monitor.core.rig.trial_log import summarise
 from sts_monitor.errors import StsMonitorError
 
-DEFAULT_PROTOCOL = REPO / "config" / "perturbation_protocol.yaml"
-DEFAULT_CONFIG_DIR = REPO / "config"
+
+
+def _package_config_dir() -> Path:
+    """The package's ``config/`` (checkout or install); this checkout's path when neither is found."""
+    from sts_monitor.io.package_data import PackageDataError, config_dir
+
+    try:
+        return config_dir()
+    except PackageDataError:
+        return REPO / "config"
+
+
+DEFAULT_CONFIG_DIR = _package_config_dir()
+DEFAULT_PROTOCOL = DEFAULT_CONFIG_DIR / "perturbation_protocol.yaml"
 PARAMETER_FILES = ("perturbation_manager.yaml", "balance_monitor.yaml", "com_estimator.yaml")
 
 

@@ -29,9 +29,10 @@ class DashboardSessionError(StsMonitorError):
 
 
 def config_dir() -> Path:
-    """``config/`` of this checkout, else ``share/sts_monitor/config`` of the install prefix."""
-    here = REPO / "config"
-    return here if (here / "balance_monitor.yaml").is_file() else Path(sys.prefix) / "share" / "sts_monitor" / "config"
+    """The package's ``config/`` (checkout or install: :func:`sts_monitor.io.package_data.config_dir`)."""
+    from sts_monitor.io.package_data import config_dir as package_config_dir
+
+    return package_config_dir()
 
 
 @dataclass

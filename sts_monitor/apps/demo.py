@@ -29,8 +29,6 @@ from sts_monitor.io.replay import ReplayResult, parity, run_replay
 from sts_monitor.io.session_evaluation import evaluate_by_strategy
 from sts_monitor.core.vocabulary import Topic
 
-DEMO_BAG = REPO / "bags" / "demo_session"
-DEMO_PROFILE_DIR = REPO / "config" / "demo_profile"
 
 
 class LiveRunError(StsMonitorError):
@@ -38,9 +36,18 @@ class LiveRunError(StsMonitorError):
 
 
 def default_profile() -> Path:
-    """The shipped demo profile: the subject profile in ``config/demo_profile/`` (from ``sts-monitor fit``)."""
-    found = sorted(p for p in DEMO_PROFILE_DIR.glob("*.npz") if not p.name.endswith("_trials.npz"))
-    return found[0] if found else DEMO_PROFILE_DIR / "S01.npz"
+    """The shipped demo profile: the subject profile in the package's ``config/demo_profile/`` (from
+    ``sts-monitor fit``), found in the checkout or the install (:mod:`sts_monitor.io.package_data`)."""
+    from sts_monitor.io.package_data import demo_profile
+
+    return demo_profile()
+
+
+def default_bag() -> Path:
+    """The shipped demo session, ``bags/demo_session`` of the checkout or of the install."""
+    from sts_monitor.io.package_data import demo_bag
+
+    return demo_bag()
 
 
 def _start_nodes(profile: Path | str, env: dict[str, str], cfg: Path, work: Path, reliable: bool, strategy: str,

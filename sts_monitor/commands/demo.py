@@ -41,13 +41,13 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; print the timeline, the parity and the online scores (exit 1 unless live == replay)."""
-    from sts_monitor.apps.demo import DEMO_BAG, default_profile, run_demo
+    from sts_monitor.apps.demo import default_bag, default_profile, run_demo
     from sts_monitor.apps.node_processes import ros_env
     from sts_monitor.core.evaluation.session_scores import headline
     from sts_monitor.core.evaluation.summary_text import describe
     from sts_monitor.io.replay import timeline
 
-    bag = Path(args.bag) if args.bag else DEMO_BAG
+    bag = Path(args.bag) if args.bag else default_bag()
     profile = Path(args.profile) if args.profile else default_profile()
     if not bag.exists():
         raise CommandError(f"the demo bag {bag} does not exist; make it with the command in bags/README.md")

@@ -320,7 +320,12 @@ def fit_maps(groups: dict[str, Any], params: dict[str, Any]) -> tuple[dict[str, 
     if not nominal:
         raise StsMonitorError("no successful trials for the l(theta) fit")
     foot = _mean_foot(nominal)
-    cfg_path = Path(__file__).resolve().parents[2] / "config" / "pai_patton_default.yaml"
+    from sts_monitor.io.package_data import PackageDataError, config_dir
+
+    try:
+        cfg_path = config_dir() / "pai_patton_default.yaml"
+    except PackageDataError:
+        cfg_path = Path("config") / "pai_patton_default.yaml"
     cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else {}
     m, h = float(params["mass_kg"]), float(params["height_m"])
     m_feet = 2 * anth.segment_mass_fraction("foot", params.get("sex", "M")) * m

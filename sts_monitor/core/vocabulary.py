@@ -117,6 +117,14 @@ class Topic:
     VISUALIZATION_MARKERS: Final[str] = "/sts/visualization/markers"
 
 
+def relative(topic: str) -> str:
+    """The name a node creates ``topic`` with: relative (``sts/markers``), so that it resolves under
+    the node's namespace (``namespace:=rig1`` -> ``/rig1/sts/markers``) and two rigs stay apart;
+    ``/diagnostics`` stays absolute (one aggregator for the machine; the status names say which node).
+    The :class:`Topic` constants are the names in the root namespace, which bags store."""
+    return topic if topic == Topic.DIAGNOSTICS or not topic.startswith("/") else topic[1:]
+
+
 #: A sagittal-plane vector in core coordinates (x anterior, y vertical; m, m/s or m/s²): a pair or a (2,) array.
 Vec2 = Union[tuple[float, float], NDArray[np.float64]]
 

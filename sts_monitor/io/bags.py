@@ -164,6 +164,8 @@ class BagWriter:
     compression: str | None = None
     _writer: Writer | None = field(default=None, init=False, repr=False)
     _connections: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
+    #: written into the metadata's ``custom_data`` on close (string keys and values)
+    custom_data: dict[str, str] = field(default_factory=dict, init=False)
 
     def __enter__(self) -> "BagWriter":
         if self.storage not in STORAGES:
@@ -188,6 +190,8 @@ class BagWriter:
 
     def __exit__(self, *exc: object) -> None:
         if self._writer is not None:
+            for k, v in self.custom_data.items():
+                self._writer.set_custom_data(k, str(v))
             self._writer.close()
             self._writer = None
             meta = Path(self.path) / "metadata.yaml"

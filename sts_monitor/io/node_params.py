@@ -8,7 +8,6 @@ and replay are configured identically. No rclpy import here.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ from sts_monitor.core.body.online_com import OnlineComEstimator, SegmentModel
 from sts_monitor.core.segmentation.online import SegmenterParams
 from sts_monitor.core.live.risk import RiskParams
 from sts_monitor.errors import StsMonitorError
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 
 
 class ParamsError(StsMonitorError):
@@ -25,6 +24,37 @@ class ParamsError(StsMonitorError):
 
 
 _S, _R = SegmenterParams(), RiskParams()
+
+#: Strategy names a parameter file may use besides the codes N, MT and QS. A bare ``N`` in a YAML
+#: file written by launch_ros (``yaml.dump``) reaches rcl unquoted, and rcl reads it as the boolean
+#: false; these names cannot be mistaken for anything but strings.
+STRATEGY_NAMES: dict[str, str] = {"natural": "N", "momentum_transfer": "MT", "quasi_static": "QS"}
+STRATEGY_CODES = ("N", "MT", "QS")
+
+
+def strategy_code(value: str) -> str:
+    """The code (N | MT | QS) of a strategy given by code or by name (``natural``, ``momentum_transfer``,
+    ``quasi_static``; case and ``-``/space instead of ``_`` do not matter).
+
+    Raises
+    ------
+    ParamsError
+        For anything else, naming the accepted spellings.
+    """
+    text = str(value).strip()
+    if text.upper() in STRATEGY_CODES:
+        return text.upper()
+    code = STRATEGY_NAMES.get(text.lower().replace("-", "_").replace(" ", "_"))
+    if code is None:
+        raise ParamsError(f"unknown strategy {value!r}; use one of {', '.join(STRATEGY_CODES)} or "
+                          f"{', '.join(STRATEGY_NAMES)}")
+    return code
+
+
+def strategy_name(code: str) -> str:
+    """The name of a strategy code, the spelling YAML keeps a string (``N`` -> ``natural``)."""
+    return {v: k for k, v in STRATEGY_NAMES.items()}[strategy_code(code)]
+
 
 #: Parameters that were sample counts (their meaning changed with the frame rate) or rules that are
 #: gone, and what replaced them (issue 18).
@@ -40,7 +70,8 @@ RENAMED: dict[str, str] = {
 #: name -> (default, description, lo, hi)
 BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "profile": ("", "subject profile (.npz from `sts-monitor fit`); '' = none", None, None),
-    "strategy": ("N", "strategy whose basin is checked: N | MT | QS", None, None),
+    "strategy": ("N", "strategy whose basin is checked: N | MT | QS, or natural | momentum_transfer | quasi_static",
+                 None, None),
     "controller": ("inputbounds", "basin controller: inputbounds | fffb | lqr | naive", None, None),
     "map_model": ("simple", "map whose flag sets map_stable: simple | inertia_variable", None, None),
     "frame_id": ("world", "expected lab frame of the inputs ('' accepts any)", None, None),
@@ -74,7 +105,7 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "risk.enter_s": (_R.enter_s, "a more severe level is taken once asked for this long [s]", 0.0, 10.0),
     "risk.exit_s": (_R.exit_s, "a milder level is taken once clear this long [s]", 0.0, 60.0),
     "risk.map_caution": (_R.map_caution, "an unstable Pai-Patton map state raises CAUTION", None, None),
-    "trial_start_topic": (Topic.PERTURBATION_CUE, "TrialEvent topic whose TRIAL_STARTs name the trials (the lab's "
+    "trial_start_topic": (relative(Topic.PERTURBATION_CUE), "TrialEvent topic whose TRIAL_STARTs name the trials (the lab's "
                           "ids on every output); '' for none", None, None),
     "use_markers_for_step": (True, "subscribe to /sts/markers for the toe marker (step detection)", None, None),
     "input_reliability": ("best_effort", "input QoS: best_effort (sensor data) | reliable", None, None),
@@ -122,8 +153,9 @@ def read_params_file(path: Path | str, node: str, table: dict[str, tuple[Any, st
                      ) -> dict[str, Any]:
     """Parameters of ``node`` in a ROS 2 YAML parameter file, over the table's defaults.
 
-    Sections ``/**`` and ``<node>`` (or ``/<node>``) are merged, in that order. Unknown names and
-    values of the wrong type raise :class:`ParamsError` naming them.
+    Sections ``/**``, ``/**/<node>`` (any namespace, as the shipped files write it) and ``<node>``
+    (or ``/<node>``) are merged, in that order. Unknown names and values of the wrong type raise
+    :class:`ParamsError` naming them.
     """
     import yaml
 
@@ -133,7 +165,7 @@ def read_params_file(path: Path | str, node: str, table: dict[str, tuple[Any, st
     except (OSError, yaml.YAMLError) as exc:
         raise ParamsError(f"The parameter file {path} cannot be read: {exc}") from exc
     values = defaults(table)
-    for section in ("/**", node, f"/{node}"):
+    for section in ("/**", f"/**/{node}", node, f"/{node}"):
         sec = doc.get(section)
         if not isinstance(sec, dict):
             continue
@@ -153,11 +185,11 @@ def read_params_file(path: Path | str, node: str, table: dict[str, tuple[Any, st
 
 
 def default_config_dir() -> Path:
-    """``config/`` of this checkout, else ``share/sts_monitor/config`` of the install prefix."""
-    here = Path(__file__).resolve().parents[2] / "config"
-    if (here / "balance_monitor.yaml").is_file():
-        return here
-    return Path(sys.prefix) / "share" / "sts_monitor" / "config"
+    """The package's ``config/`` (:func:`sts_monitor.io.package_data.config_dir`: this checkout's, else
+    ``share/sts_monitor/config`` of the install, found through the ament index or the install prefix)."""
+    from sts_monitor.io.package_data import config_dir
+
+    return config_dir()
 
 
 def load_params(params: Path | str | None = None, com_params: Path | str | None = None

@@ -1,5 +1,7 @@
 """bag_player: play a rosbag2 bag (MCAP or sqlite3) into DDS in real time, where ``ros2 bag`` is absent.
 
+Topics are published relative to the player's namespace (``--ros-args -r __ns:=/rig1`` plays the
+bag's ``/sts/markers`` on ``/rig1/sts/markers``; /diagnostics stays absolute).
 Messages are published as the bag holds them (serialised CDR, header stamps untouched), paced by
 their bag times (``--rate`` 1 = real time, 0 = as fast as possible), each topic with the QoS its
 recorded publishers offered (``offered_qos_profiles`` of the bag's metadata, as ``ros2 bag play``
@@ -21,7 +23,7 @@ import importlib
 import json
 import sys
 import time
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 
 DEFAULT_SKIP = (Topic.COM, Topic.BALANCE_STATE, Topic.ALERT, Topic.DIAGNOSTICS)
 DEFAULT_REMAP = {Topic.TRIAL_EVENTS: Topic.GROUND_TRUTH_EVENTS}
@@ -91,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                     prof = QoSProfile(depth=args.depth, reliability=rel, history=HistoryPolicy.KEEP_LAST,
                                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
                 prof.depth = max(prof.depth, args.depth)
-                pubs[t] = node.create_publisher(msg_class(ty), DEFAULT_REMAP.get(t, t), prof)
+                pubs[t] = node.create_publisher(msg_class(ty), relative(DEFAULT_REMAP.get(t, t)), prof)
             strategy_cli = None
             if args.set_strategy:
                 from rclpy.serialization import deserialize_message
@@ -116,10 +118,10 @@ def main(argv: list[str] | None = None) -> int:
                     rclpy.spin_once(node, timeout_sec=0.05)
             for spec in args.wait_graph:
                 topic, npub, nsub = spec.rsplit(":", 2)
-                while node.count_publishers(topic) < int(npub) or node.count_subscribers(topic) < int(nsub):
+                while node.count_publishers(relative(topic)) < int(npub) or node.count_subscribers(relative(topic)) < int(nsub):
                     if time.monotonic() > deadline:
-                        print(f"bag_player: {topic} has {node.count_publishers(topic)} publishers and "
-                              f"{node.count_subscribers(topic)} subscribers, expected {npub} and {nsub}",
+                        print(f"bag_player: {topic} has {node.count_publishers(relative(topic))} publishers and "
+                              f"{node.count_subscribers(relative(topic))} subscribers, expected {npub} and {nsub}",
                               file=sys.stderr)
                         return 3
                     rclpy.spin_once(node, timeout_sec=0.05)

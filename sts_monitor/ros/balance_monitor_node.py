@@ -41,13 +41,13 @@ from sts_monitor.core.live.monitor import BalanceMonitor
 from sts_monitor.errors import StsMonitorError
 from sts_monitor.messages.cdr import CdrError, ComFields, decode_com_state, decode_marker_set, encode_balance_state, set_latency
 from sts_monitor.messages.conversions import alert_fields, event_fields, fill_rclpy, split_ns, stamp_ns
-from sts_monitor.io.node_params import BALANCE_PARAMS, monitor_config
+from sts_monitor.io.node_params import BALANCE_PARAMS, RENAMED, monitor_config, strategy_code
 from sts_monitor.messages.pipeline import feed_cable, feed_seat, feed_toe, feed_trial_start, judge_com_fields
-from sts_monitor.ros_support.node_common import (ALERT_QOS, lost_callbacks, DIAG_QOS, EVENT_QOS, LatencyStats, declare, diag_status, now_ns,
+from sts_monitor.ros_support.node_common import (refuse_unknown_parameters, ALERT_QOS, lost_callbacks, DIAG_QOS, EVENT_QOS, LatencyStats, declare, diag_status, now_ns,
                                          publish_diagnostics, qos, run_node)
 from sts_monitor_msgs.msg import BalanceState, ComState, MarkerSet, RiskAlert, TrialEvent
 from sts_monitor_msgs.srv import LoadProfile, SetStrategy
-from sts_monitor.core.vocabulary import STRATEGIES, Topic
+from sts_monitor.core.vocabulary import STRATEGIES, Topic, relative
 
 
 
@@ -57,9 +57,10 @@ class BalanceMonitorNode(Node):
     def __init__(self) -> None:
         super().__init__("balance_monitor")
         p = {name: declare(self, name, d, desc, lo, hi) for name, (d, desc, lo, hi) in BALANCE_PARAMS.items()}
+        refuse_unknown_parameters(self, RENAMED)  # before anything slow (the profile) is loaded
         self.params = p
         self.profile_path = p["profile"]
-        strategy = p["strategy"]
+        strategy = strategy_code(p["strategy"])  # N, or natural (the spelling YAML cannot take for false)
         cfg = monitor_config(p)
         self.use_markers = p["use_markers_for_step"]
         in_rel, in_depth = p["input_reliability"], p["input_depth"]
@@ -74,17 +75,17 @@ class BalanceMonitorNode(Node):
         self.latency = LatencyStats()
         self._period = {"com": 0}
         self._last_diag_ns = now_ns()
-        self.pub_state = self.create_publisher(BalanceState, Topic.BALANCE_STATE, qos(st_rel, st_depth))
-        self.pub_alert = self.create_publisher(RiskAlert, Topic.ALERT, ALERT_QOS)
-        self.pub_event = self.create_publisher(TrialEvent, Topic.TRIAL_EVENTS, EVENT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, Topic.DIAGNOSTICS, DIAG_QOS)
+        self.pub_state = self.create_publisher(BalanceState, relative(Topic.BALANCE_STATE), qos(st_rel, st_depth))
+        self.pub_alert = self.create_publisher(RiskAlert, relative(Topic.ALERT), ALERT_QOS)
+        self.pub_event = self.create_publisher(TrialEvent, relative(Topic.TRIAL_EVENTS), EVENT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
         q = qos(in_rel, in_depth)
-        self.create_subscription(ComState, Topic.COM, self.on_com, q, raw=True,
+        self.create_subscription(ComState, relative(Topic.COM), self.on_com, q, raw=True,
                                  event_callbacks=lost_callbacks(self.monitor.counters))
-        self.create_subscription(WrenchStamped, Topic.CABLE_FORCE, self.on_cable, q)
-        self.create_subscription(WrenchStamped, Topic.SEAT_FORCE, self.on_seat, q)
+        self.create_subscription(WrenchStamped, relative(Topic.CABLE_FORCE), self.on_cable, q)
+        self.create_subscription(WrenchStamped, relative(Topic.SEAT_FORCE), self.on_seat, q)
         if self.use_markers:
-            self.create_subscription(MarkerSet, Topic.MARKERS, self.on_markers, q, raw=True)
+            self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.on_markers, q, raw=True)
         if p["trial_start_topic"]:
             self.create_subscription(TrialEvent, p["trial_start_topic"], self.on_trial_event, qos(in_rel, max(50, in_depth)))
         self.create_service(LoadProfile, "~/load_profile", self.srv_load_profile)

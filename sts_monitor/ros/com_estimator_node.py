@@ -27,12 +27,12 @@ from rclpy.serialization import deserialize_message
 
 from sts_monitor.messages.cdr import CdrError, decode_marker_set, encode_com_state
 from sts_monitor.messages.conversions import split_ns
-from sts_monitor.io.node_params import COM_PARAMS, com_estimator
+from sts_monitor.io.node_params import COM_PARAMS, RENAMED, com_estimator
 from sts_monitor.messages.pipeline import estimate_com
-from sts_monitor.ros_support.node_common import (DIAG_QOS, lost_callbacks, LatencyStats, declare, diag_status, now_ns, publish_diagnostics,
+from sts_monitor.ros_support.node_common import (refuse_unknown_parameters, DIAG_QOS, lost_callbacks, LatencyStats, declare, diag_status, now_ns, publish_diagnostics,
                                          qos, run_node)
 from sts_monitor_msgs.msg import ComState, MarkerSet
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 from diagnostic_msgs.msg import DiagnosticArray
 
 
@@ -42,6 +42,7 @@ class ComEstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__("com_estimator")
         p = {name: declare(self, name, d, desc, lo, hi) for name, (d, desc, lo, hi) in COM_PARAMS.items()}
+        refuse_unknown_parameters(self, RENAMED)  # before anything slow (the profile) is loaded
         self.params = p
         sex = None
         if p["profile"]:
@@ -59,9 +60,9 @@ class ComEstimatorNode(Node):
         self.latency = LatencyStats()
         self._period_count = 0
         self._last_diag_ns = now_ns()
-        self.pub = self.create_publisher(ComState, Topic.COM, qos(out_rel, out_depth))
-        self.pub_diag = self.create_publisher(DiagnosticArray, Topic.DIAGNOSTICS, DIAG_QOS)
-        self.create_subscription(MarkerSet, Topic.MARKERS, self.on_markers, qos(in_rel, in_depth), raw=True,
+        self.pub = self.create_publisher(ComState, relative(Topic.COM), qos(out_rel, out_depth))
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
+        self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.on_markers, qos(in_rel, in_depth), raw=True,
                                  event_callbacks=lost_callbacks(self.counters))
         self.create_timer(period, self.on_diagnostics)
         self.get_logger().info(f"com_estimator: {self.est.segment_table_name}, {self.rate_hz:g} Hz, lag {self.est.lag * 1e3:.1f} ms")

@@ -37,9 +37,9 @@ from sts_monitor.dashboard.view_model import DashboardConfig, DashboardModel, Pu
 from sts_monitor.errors import StsMonitorError
 from sts_monitor.messages.cdr import CdrError, decode_balance_state
 from sts_monitor.messages.conversions import alert_sample, balance_sample, event_sample, stamp_ns
-from sts_monitor.ros_support.node_common import ALERT_QOS, EVENT_QOS, declare, lost_callbacks, qos, run_node
+from sts_monitor.ros_support.node_common import refuse_unknown_parameters, ALERT_QOS, EVENT_QOS, declare, lost_callbacks, qos, run_node
 from sts_monitor_msgs.msg import BalanceState, PerturbationCommand, RiskAlert, TrialEvent
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 
 CUE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
@@ -76,16 +76,17 @@ class DashboardNode(Node):
         if warning:
             self.get_logger().warning(warning)
         c = self.model.counters
-        self.create_subscription(BalanceState, Topic.BALANCE_STATE,
+        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE),
                                  self.on_state, qos("best_effort", int(p["state_depth"])), raw=True,
                                  event_callbacks=lost_callbacks(c))
-        self.create_subscription(RiskAlert, Topic.ALERT, self.on_alert, ALERT_QOS)
-        self.create_subscription(TrialEvent, Topic.TRIAL_EVENTS, self.on_event, EVENT_QOS)
-        self.create_subscription(TrialEvent, Topic.GROUND_TRUTH_EVENTS, self.on_truth, EVENT_QOS)
-        self.create_subscription(TrialEvent, Topic.PERTURBATION_CUE, self.on_cue, CUE_QOS)
-        self.create_subscription(PerturbationCommand, Topic.PERTURBATION_COMMAND, self.on_pull, RELIABLE_QOS)
-        self.create_subscription(DiagnosticArray, Topic.DIAGNOSTICS, self.on_diagnostics, RELIABLE_QOS)
+        self.create_subscription(RiskAlert, relative(Topic.ALERT), self.on_alert, ALERT_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.TRIAL_EVENTS), self.on_event, EVENT_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.GROUND_TRUTH_EVENTS), self.on_truth, EVENT_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.PERTURBATION_CUE), self.on_cue, CUE_QOS)
+        self.create_subscription(PerturbationCommand, relative(Topic.PERTURBATION_COMMAND), self.on_pull, RELIABLE_QOS)
+        self.create_subscription(DiagnosticArray, relative(Topic.DIAGNOSTICS), self.on_diagnostics, RELIABLE_QOS)
         self.create_timer(1.0 / float(p["display_rate"]), self.on_tick)
+        refuse_unknown_parameters(self)
         self.get_logger().info(f"sts_dashboard: serving {self.server.url}")
 
     # -- profile ---------------------------------------------------------------------------------

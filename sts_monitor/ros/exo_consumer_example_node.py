@@ -36,8 +36,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from sts_monitor_msgs.msg import BalanceState, RiskAlert
-from sts_monitor.ros_support.node_common import run_node
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.ros_support.node_common import refuse_unknown_parameters, run_node
+from sts_monitor.core.vocabulary import Topic, relative
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 ALERT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -91,11 +91,12 @@ class ExoConsumer(Node):
         self.alerts: list[dict] = []
         self.alert_e2e: list[float] = []
         self.modes: dict[str, int] = {}
-        self.pub = self.create_publisher(String, Topic.EXO_MODE, 10)
-        self.create_subscription(BalanceState, Topic.BALANCE_STATE, self.on_state, STATE_QOS)
-        self.create_subscription(RiskAlert, Topic.ALERT, self.on_alert, ALERT_QOS)
+        self.pub = self.create_publisher(String, relative(Topic.EXO_MODE), 10)
+        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE), self.on_state, STATE_QOS)
+        self.create_subscription(RiskAlert, relative(Topic.ALERT), self.on_alert, ALERT_QOS)
         self.create_timer(self.watchdog / 2, self.on_watchdog)
         self.create_timer(1.0, self.write_stats)
+        refuse_unknown_parameters(self)
 
     def on_state(self, msg: BalanceState) -> None:
         now = time.time()

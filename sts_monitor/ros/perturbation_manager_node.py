@@ -49,6 +49,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from sts_monitor.ros_support.node_common import refuse_unknown_parameters
 from sts_monitor.core.rig.interlocks import InterlockConfig, Interlocks
 from sts_monitor.core.rig.protocol import PlannedTrial, build_plan
 from sts_monitor.core.rig.trial_log import TrialBook, TrialLog
@@ -59,7 +60,7 @@ from sts_monitor.errors import StsMonitorError
 from sts_monitor.io.protocol_file import load_protocol
 from sts_monitor_msgs.msg import BalanceState, PerturbationCommand, PulseReport, RigHeartbeat, TrialEvent
 from sts_monitor_msgs.srv import SetStrategy
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 
 PHASE_NAMES = {BalanceState.PHASE_SITTING: "SITTING", BalanceState.PHASE_RISING: "RISING",
                BalanceState.PHASE_STANDING: "STANDING", BalanceState.PHASE_FAILED: "FAILED",
@@ -125,7 +126,7 @@ class PerturbationManager(LifecycleNode):
         d("settle_after_standing_s", 4.0, ParameterDescriptor(
             description="after STANDING, wait this long for a late STEP/SIT before calling it a success [s]"))
         d("trial_timeout_s", 15.0, ParameterDescriptor(description="close a bound trial with no outcome [s]"))
-        d("monitor_strategy_service", "/balance_monitor/set_strategy",
+        d("monitor_strategy_service", "balance_monitor/set_strategy",
           ParameterDescriptor(description="SetStrategy service of the balance monitor ('none' = do not call)"))
         d("lead_compensation", True, ParameterDescriptor(
             description="fire when the %STS predicted for the moment the pull reaches the subject hits the target"))
@@ -155,10 +156,11 @@ class PerturbationManager(LifecycleNode):
         self.queued_events: deque[RecordEvent] = deque()
         self.unwritten_rows: list[dict] = []
         self.beat = 0
-        self.pub_diag = self.create_publisher(DiagnosticArray, Topic.DIAGNOSTICS, 10)
-        self.pub_beat = self.create_publisher(RigHeartbeat, Topic.RIG_HEARTBEAT, HEARTBEAT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), 10)
+        self.pub_beat = self.create_publisher(RigHeartbeat, relative(Topic.RIG_HEARTBEAT), HEARTBEAT_QOS)
         self.create_timer(float(self.get_parameter("heartbeat_period_s").value), self._safe(self.publish_heartbeat))
         self.create_timer(1.0, self._safe(self.publish_diagnostics))
+        refuse_unknown_parameters(self)
         if bool(self.get_parameter("autostart").value):
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise StsMonitorError(f"configure failed: {self.last_error}")
@@ -206,12 +208,12 @@ class PerturbationManager(LifecycleNode):
             max_stamp_age_s=float(p("max_stamp_age_s").value), max_stamp_future_s=float(p("max_stamp_future_s").value))
         self.seq = TrialSequencer(plan, TrialBook(plan, self.log.max_attempts, dict(self.log.rows)), interlocks, seq_cfg)
         self.protocol, self.plan = protocol, plan
-        self.pub_cmd = self.create_publisher(PerturbationCommand, Topic.PERTURBATION_COMMAND, COMMAND_QOS)
-        self.pub_cue = self.create_publisher(TrialEvent, Topic.PERTURBATION_CUE, CUE_QOS)
-        self.create_subscription(BalanceState, Topic.BALANCE_STATE, self._safe(self.on_balance), BALANCE_QOS)
-        self.create_subscription(TrialEvent, Topic.TRIAL_EVENTS, self._safe(self.on_event), RELIABLE_QOS)
-        self.create_subscription(Bool, Topic.ESTOP, self._safe(self.on_estop), ESTOP_QOS)
-        self.create_subscription(PulseReport, Topic.RIG_PULSE_REPORT, self._safe(self.on_pulse_report), REPORT_QOS)
+        self.pub_cmd = self.create_publisher(PerturbationCommand, relative(Topic.PERTURBATION_COMMAND), COMMAND_QOS)
+        self.pub_cue = self.create_publisher(TrialEvent, relative(Topic.PERTURBATION_CUE), CUE_QOS)
+        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE), self._safe(self.on_balance), BALANCE_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.TRIAL_EVENTS), self._safe(self.on_event), RELIABLE_QOS)
+        self.create_subscription(Bool, relative(Topic.ESTOP), self._safe(self.on_estop), ESTOP_QOS)
+        self.create_subscription(PulseReport, relative(Topic.RIG_PULSE_REPORT), self._safe(self.on_pulse_report), REPORT_QOS)
         self.create_service(SetBool, "~/arm", self.on_arm)
         srv = p("monitor_strategy_service").value
         self.strategy_client = self.create_client(SetStrategy, srv) if srv and srv != "none" else None
@@ -379,7 +381,7 @@ class PerturbationManager(LifecycleNode):
             if request.data and seq.log_fault and self._flush_to_disk():
                 seq.on_log_recovered()
                 self.get_logger().info("trial log writable again")
-            n = self.count_publishers(Topic.BALANCE_STATE)
+            n = self.count_publishers(relative(Topic.BALANCE_STATE))
             if request.data and n > 1:
                 self._carry_out(seq.on_suspect(now, f"{n} publishers on /sts/balance_state"))
                 response.success, response.message = False, (f"arm refused: {n} publishers on /sts/balance_state "
@@ -423,7 +425,7 @@ class PerturbationManager(LifecycleNode):
     def on_tick(self) -> None:
         assert self.seq is not None
         now = time.monotonic()
-        if self.seq.interlocks.armed and self.count_publishers(Topic.BALANCE_STATE) > 1:
+        if self.seq.interlocks.armed and self.count_publishers(relative(Topic.BALANCE_STATE)) > 1:
             self._carry_out(self.seq.on_suspect(now, "more than one publisher on /sts/balance_state"))
         self._carry_out(self.seq.on_tick(now, time.time()))
         if not self.seq.log_fault:

@@ -1,5 +1,8 @@
 """recorder: record topics from DDS into a new MCAP bag (rosbags writer), where ``ros2 bag`` is absent.
 
+Topics are subscribed relative to the recorder's namespace (``--ros-args -r __ns:=/rig1`` records
+rig1's ``/rig1/sts/alert``) and stored under their root names (``/sts/alert``, what replay, fit and
+export read), the namespace in the bag's ``custom_data`` (``sts_monitor.namespace``).
 Each message is stored as received (serialised CDR) at its receive time, and each topic with the
 QoS profiles its publishers offered (read from the graph when its first message arrives, as
 ``ros2 bag record`` does), so a played-back ``/sts/alert`` is transient local again. Stops on SIGINT/SIGTERM,
@@ -18,7 +21,7 @@ import json
 import signal
 import sys
 import time
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 
 OUTPUTS = ("/sts/balance_state:sts_monitor_msgs/msg/BalanceState",
            "/sts/alert:sts_monitor_msgs/msg/RiskAlert",
@@ -62,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     last: dict[str, float | None] = {"t": None}
     try:
         with BagWriter(args.out) as writer:
+            if node.get_namespace() != "/":  # topics are stored under their root names (replay, fit read them)
+                writer.custom_data["sts_monitor.namespace"] = node.get_namespace()
             for spec in args.topics:
                 topic, _, msgtype = spec.partition(":")
                 durable = topic == Topic.ALERT
@@ -72,18 +77,18 @@ def main(argv: list[str] | None = None) -> int:
                 def cb(data: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
                     offered: list[QosSpec] | None = None
                     if topic not in counts:  # the publishers' QoS, once, as the bag's connection is made
-                        infos = node.get_publishers_info_by_topic(topic)
+                        infos = node.get_publishers_info_by_topic(node.resolve_topic_name(relative(topic)))
                         offered = [q for q in (spec_of(i.qos_profile) for i in infos) if q is not None] or None
                     writer.write_raw(topic, msgtype, time.time_ns(), data, qos=offered)
                     counts[topic] = counts.get(topic, 0) + 1
                     if topic != Topic.DIAGNOSTICS:  # periodic: would keep an idle recorder alive
                         last["t"] = time.monotonic()
 
-                node.create_subscription(msg_class(msgtype), topic, cb, q, raw=True)
+                node.create_subscription(msg_class(msgtype), relative(topic), cb, q, raw=True)
             if args.wait_publishers:
                 deadline = time.monotonic() + args.wait_timeout
                 topics = [s.partition(":")[0] for s in args.topics]
-                while any(node.count_publishers(t) < 1 for t in topics) and time.monotonic() < deadline:
+                while any(node.count_publishers(relative(t)) < 1 for t in topics) and time.monotonic() < deadline:
                     rclpy.spin_once(node, timeout_sec=0.05)
             print("recorder: ready", flush=True)
             t0 = time.monotonic()

@@ -43,9 +43,9 @@ from std_msgs.msg import Bool
 
 from sts_monitor.core.rig.rig_guard import PulseReport as GuardReport
 from sts_monitor.core.rig.rig_guard import PulseStatus, RigCommand, RigGuard, RigLimits
-from sts_monitor.ros_support.node_common import DIAG_QOS, diag_status, publish_diagnostics, run_node
+from sts_monitor.ros_support.node_common import refuse_unknown_parameters, DIAG_QOS, diag_status, publish_diagnostics, run_node
 from sts_monitor_msgs.msg import PerturbationCommand, PulseReport, RigHeartbeat
-from sts_monitor.core.vocabulary import Topic
+from sts_monitor.core.vocabulary import Topic, relative
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 FORCE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
@@ -104,16 +104,17 @@ class RigDriverSim(Node):
         self.errors = 0
         self.last_error = ""
         self.reset_requested = False
-        self.pub = self.create_publisher(WrenchStamped, Topic.CABLE_FORCE, FORCE_QOS)
-        self.pub_report = self.create_publisher(PulseReport, Topic.RIG_PULSE_REPORT, REPORT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, Topic.DIAGNOSTICS, DIAG_QOS)
-        self.create_subscription(PerturbationCommand, Topic.PERTURBATION_COMMAND, self._safe(self.on_command),
+        self.pub = self.create_publisher(WrenchStamped, relative(Topic.CABLE_FORCE), FORCE_QOS)
+        self.pub_report = self.create_publisher(PulseReport, relative(Topic.RIG_PULSE_REPORT), REPORT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
+        self.create_subscription(PerturbationCommand, relative(Topic.PERTURBATION_COMMAND), self._safe(self.on_command),
                                  COMMAND_QOS)
-        self.create_subscription(Bool, Topic.ESTOP, self._safe(self.on_estop), ESTOP_QOS)
-        self.create_subscription(RigHeartbeat, Topic.RIG_HEARTBEAT, self._safe(self.on_heartbeat), HEARTBEAT_QOS)
+        self.create_subscription(Bool, relative(Topic.ESTOP), self._safe(self.on_estop), ESTOP_QOS)
+        self.create_subscription(RigHeartbeat, relative(Topic.RIG_HEARTBEAT), self._safe(self.on_heartbeat), HEARTBEAT_QOS)
         self.create_timer(1.0 / float(p("rate_hz").value), self.on_timer)
         self.create_timer(1.0, self._safe(self.publish_diagnostics))
         signal.signal(signal.SIGUSR1, self._on_local_reset)
+        refuse_unknown_parameters(self)
         self.get_logger().info(f"rig limits: {limits}; local e-stop reset: kill -USR1 {os.getpid()}")
 
     # ---- callbacks (none may end the node) ---------------------------------------------------
@@ -137,8 +138,8 @@ class RigDriverSim(Node):
                         rise_duration=float(cmd.rise_duration), pulse_duration=float(cmd.pulse_duration),
                         stamp_age=wall - _stamp_s(cmd.header.stamp))
         extra = [f"{n} publishers on {topic}" for topic, n in
-                 ((Topic.PERTURBATION_COMMAND, self.count_publishers(Topic.PERTURBATION_COMMAND)),
-                  (Topic.RIG_HEARTBEAT, self.count_publishers(Topic.RIG_HEARTBEAT))) if n > 1]
+                 ((Topic.PERTURBATION_COMMAND, self.count_publishers(relative(Topic.PERTURBATION_COMMAND))),
+                  (Topic.RIG_HEARTBEAT, self.count_publishers(relative(Topic.RIG_HEARTBEAT)))) if n > 1]
         report = self.guard.on_command(now, rc) if not extra else None
         if extra:  # a second participant commands or beats: refuse (docs/safety.md, in-band checks)
             report = GuardReport(rc.trial_id, PulseStatus.REFUSED, rc.direction, rc.peak_force - rc.baseline_force,

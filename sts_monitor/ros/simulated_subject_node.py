@@ -51,7 +51,7 @@ from sts_monitor.core.synth import three_link_model as tlm
 from sts_monitor.errors import StsMonitorError
 from sts_monitor_msgs.msg import ComState, MarkerSet, TrialEvent
 from sts_monitor.ros_support.node_common import run_node
-from sts_monitor.core.vocabulary import STRATEGIES, Topic
+from sts_monitor.core.vocabulary import STRATEGIES, Topic, relative
 
 CUE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -205,12 +205,12 @@ class SimulatedSubject(Node):
         self.t_next = time.time()
         self.n_trials = 0
         self.last_com: np.ndarray | None = None
-        self.pub_markers = self.create_publisher(MarkerSet, Topic.MARKERS, qos_profile_sensor_data)
-        self.pub_seat = self.create_publisher(WrenchStamped, Topic.SEAT_FORCE, qos_profile_sensor_data)
-        self.pub_com = self.create_publisher(ComState, Topic.COM, qos_profile_sensor_data) if self.publish_com else None
-        self.pub_truth = self.create_publisher(TrialEvent, Topic.SIM_TRIAL_EVENTS, RELIABLE)
-        self.create_subscription(WrenchStamped, Topic.CABLE_FORCE, self.on_cable, RELIABLE)
-        self.create_subscription(TrialEvent, Topic.PERTURBATION_CUE, self.on_cue, CUE_QOS)
+        self.pub_markers = self.create_publisher(MarkerSet, relative(Topic.MARKERS), qos_profile_sensor_data)
+        self.pub_seat = self.create_publisher(WrenchStamped, relative(Topic.SEAT_FORCE), qos_profile_sensor_data)
+        self.pub_com = self.create_publisher(ComState, relative(Topic.COM), qos_profile_sensor_data) if self.publish_com else None
+        self.pub_truth = self.create_publisher(TrialEvent, relative(Topic.SIM_TRIAL_EVENTS), RELIABLE)
+        self.create_subscription(WrenchStamped, relative(Topic.CABLE_FORCE), self.on_cable, RELIABLE)
+        self.create_subscription(TrialEvent, relative(Topic.PERTURBATION_CUE), self.on_cue, CUE_QOS)
         self.create_timer(1.0 / self.rate, self.on_timer)
         self.get_logger().info(f"subject {s.subject} ({s.sex}, {s.height:.2f} m, {s.mass:.1f} kg) seated; "
                                f"{self.rate:.0f} Hz frames, {self.sub} substeps")

@@ -102,6 +102,29 @@ class LatencyStats:
         return float(p50), float(p99), float(self._max)
 
 
+class UnknownParameterError(ValueError):
+    """A node was given parameters it does not declare (a misspelt name would otherwise be ignored
+    silently and the node would run with the default)."""
+
+
+def refuse_unknown_parameters(node: Node, renamed: dict[str, str] | None = None) -> None:
+    """Raise :class:`UnknownParameterError` naming every parameter given to ``node`` (parameter files,
+    ``-p``, launch overrides) that it has not declared; call it once the node has declared all of its
+    own. ``renamed`` maps old names to what replaced them, for a clearer message.
+
+    rclpy keeps the overrides meant for a node in ``Node._parameter_overrides`` and, unless
+    undeclared parameters are allowed, drops the ones never declared without a word; ``replay``
+    refuses the same file (:func:`sts_monitor.io.node_params.read_params_file`), so the node does too.
+    """
+    given = set(getattr(node, "_parameter_overrides", {}) or {})
+    unknown = sorted(n for n in given if not node.has_parameter(n))
+    if not unknown:
+        return
+    parts = [f"{n!r} (replaced by {renamed[n]!r})" if renamed and n in renamed else repr(n) for n in unknown]
+    raise UnknownParameterError(f"{node.get_name()}: unknown parameter(s) {', '.join(parts)}; it declares "
+                                f"{', '.join(sorted(node._parameters))}")  # noqa: SLF001 - rclpy has no public list
+
+
 def diag_status(name: str, hardware_id: str, level: int, message: str, values: dict[str, Any]) -> DiagnosticStatus:
     """A DiagnosticStatus whose values are ``str()`` of ``values`` (floats with 6 significant digits)."""
     kv = [KeyValue(key=k, value=(f"{v:.6g}" if isinstance(v, float) else str(v))) for k, v in values.items()]
