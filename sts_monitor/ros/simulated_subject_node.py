@@ -3,7 +3,7 @@
 On each cue (TrialEvent TRIAL_START on ``/sts/perturbation/cue``; its JSON detail names the
 strategy) the subject rises after a short, random pause: the forward dynamics and the
 torque-limited tracking controller of :mod:`sts_monitor.core.synth.perturbed_trial` (same gains,
-integration step of 1/1920 s and strength limits) are stepped frame by frame against the wall
+integration step of 1/960 s and strength limits) are stepped frame by frame against the wall
 clock, with the net cable force from ``/sts/cable_force`` as the external force at the waist: each
 integration step uses the rig's sample stamped at or before its instant, so the pull the manager
 commands, shaped by the rig, is what the body feels, whatever the scheduling jitter. The trial is

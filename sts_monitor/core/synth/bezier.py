@@ -13,6 +13,7 @@ Bezier curves. J. Biomech. Eng., eqs. 1-3 and 7.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from math import comb
 
 import numpy as np
@@ -54,6 +55,35 @@ def evaluate(ctrl: Array, u: Array) -> Array:
     if n < 0:
         raise BezierError("a Bézier curve needs at least one control point")
     return np.einsum("...kj,...j->...k", bernstein(n, u), ctrl)
+
+
+@lru_cache(maxsize=64)
+def power_matrix(n: int) -> Array:
+    """The basis transformation ``M_B`` of eq. 2 for degree ``n``: ``p(u) = U M_B P`` with
+    ``U = [1, u, ..., u^n]``; row ``k`` gives the coefficient of ``u^k`` from each control point:
+    ``C(n, j) C(n - j, k - j) (-1)^(k - j)`` for ``j <= k``."""
+    m = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):
+        for j in range(k + 1):
+            m[k, j] = comb(n, j) * comb(n - j, k - j) * (-1.0) ** (k - j)
+    m.setflags(write=False)
+    return m
+
+
+def _horner(coef: Array, u: Array) -> Array:
+    """Polynomials with power coefficients ``coef`` (B, n+1) at ``u`` (B, K)."""
+    out = np.repeat(coef[:, -1:], u.shape[1], axis=1)
+    for k in range(coef.shape[1] - 2, -1, -1):
+        out *= u
+        out += coef[:, k : k + 1]
+    return out
+
+
+def _poly_derivative(coef: Array) -> Array:
+    n = coef.shape[1] - 1
+    if n == 0:
+        return np.zeros_like(coef)
+    return coef[:, 1:] * np.arange(1, n + 1)
 
 
 def derivative_points(ctrl: Array) -> Array:
@@ -105,6 +135,12 @@ def evaluate_time_path(
     Returns
     -------
     v, dv, ddv : array (..., K)
+
+    Notes
+    -----
+    The curves are evaluated in the power basis of eq. 2 (``U M_B P``) by Horner's rule, which is
+    the same polynomial as eq. 1 and an order of magnitude cheaper than forming the Bernstein basis
+    for every batch member and query time.
     """
     times = np.asarray(times, dtype=float)
     values = np.asarray(values, dtype=float)
@@ -115,9 +151,11 @@ def evaluate_time_path(
     values = np.broadcast_to(values, batch + (n + 1,)).reshape(-1, n + 1)
     nb = times.shape[0]
     t2 = np.broadcast_to(t, (nb, t.shape[-1])) if t.ndim == 1 else t.reshape(nb, -1)
-    ug = np.linspace(0.0, 1.0, n_grid)
-    tg = bernstein(n, ug) @ times.T  # (n_grid, nb)
-    tg = tg.T
+    mb = power_matrix(n)
+    ct = times @ mb.T  # power coefficients of time(u), (nb, n+1)
+    cv = values @ mb.T
+    ug = np.broadcast_to(np.linspace(0.0, 1.0, n_grid), (nb, n_grid))
+    tg = _horner(ct, ug)
     # batched inversion of the monotone time(u) by searchsorted on offset rows
     span = (tg[:, -1] - tg[:, 0]).max() + abs(t).max() + 10.0
     off = np.arange(nb)[:, None] * span * 2.0
@@ -129,19 +167,16 @@ def evaluate_time_path(
     t1 = np.take_along_axis(tg, idx, axis=1)
     frac = np.where(t1 > t0, (tq - t0) / np.where(t1 > t0, t1 - t0, 1.0), 0.0)
     u = (idx - 1 + frac) / (n_grid - 1)
-    dt_ctrl = derivative_points(times)
-    ddt_ctrl = derivative_points(dt_ctrl)
-    for _ in range(1):  # Newton refinement of time(u) = t
-        tu = evaluate(times, u)
-        du = evaluate(dt_ctrl, u)
-        u = np.clip(u - (tu - tq) / np.maximum(du, 1e-12), 0.0, 1.0)
-    dv_ctrl = derivative_points(values)
-    ddv_ctrl = derivative_points(dv_ctrl)
-    v = evaluate(values, u)
-    vu = evaluate(dv_ctrl, u)
-    vuu = evaluate(ddv_ctrl, u) if n >= 2 else np.zeros_like(u)
-    tu = np.maximum(evaluate(dt_ctrl, u), 1e-12)
-    tuu = evaluate(ddt_ctrl, u) if n >= 2 else np.zeros_like(u)
+    dct = _poly_derivative(ct)
+    ddct = _poly_derivative(dct)
+    # Newton refinement of time(u) = t
+    u = np.clip(u - (_horner(ct, u) - tq) / np.maximum(_horner(dct, u), 1e-12), 0.0, 1.0)
+    dcv = _poly_derivative(cv)
+    v = _horner(cv, u)
+    vu = _horner(dcv, u)
+    vuu = _horner(_poly_derivative(dcv), u) if n >= 2 else np.zeros_like(u)
+    tu = np.maximum(_horner(dct, u), 1e-12)
+    tuu = _horner(ddct, u) if n >= 2 else np.zeros_like(u)
     dv = vu / tu
     ddv = (vuu * tu - vu * tuu) / tu**3
     outside = (t2 < tg[:, :1]) | (t2 > tg[:, -1:])

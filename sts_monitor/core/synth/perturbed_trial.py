@@ -66,7 +66,9 @@ Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 FRAME_RATE = 480.0
-SUBSTEPS = 4
+#: Integration steps per 480 Hz frame (960 Hz semi-implicit Euler): against 4 substeps, joint angles of
+#: nominal and pulled trials differ by < 3e-4 rad and every outcome and event is the same.
+SUBSTEPS = 2
 STEP_DISTANCE = 0.0762  # Holmes §2.1.3 [m]
 
 
@@ -213,7 +215,7 @@ class TrialStepper:
 
     :func:`simulate_trials` runs it over precomputed cable forces; the live simulated subject
     (``sts_monitor.ros.simulated_subject_node``) feeds it the rig's force sample by sample. Each
-    integration step (``dt`` = 1/1920 s, semi-implicit Euler):
+    integration step (``dt`` = 1/960 s, semi-implicit Euler):
 
     1. controller: feed-forward moments of the reference + joint PD on the relative angles + an
        ankle balance term on the CoM (an ankle strategy: ``m g (com_kp Δx + com_kd Δv_x)`` on the
@@ -259,7 +261,6 @@ class TrialStepper:
         self.mg = body.mass * tlm.G
         self.nd = int(round(gains.com_delay / self.dt))
         self._err = np.zeros((max(self.nd, 1), b))  # ring of past balance errors
-        self.lo, self.hi = body.strength.bounds()
         self.th = th_r[:, 0].copy()
         self.dth = np.zeros((b, 3))
         self.nf = (n - 1) // SUBSTEPS + 1
@@ -326,7 +327,8 @@ class TrialStepper:
             self._err[slot] = err
             err = late
         tau[:, 0] += self.mg * err
-        tau = np.clip(tau, self.lo, self.hi)
+        lo, hi = body.strength_bounds(th, dth)
+        tau = np.clip(tau, lo, hi)
         fc = np.stack([fcx, self._zeros], axis=-1)
         ddth, fseat = tlm.forward_accelerations(body, th, dth, tau, self.seat_h, fc)
         if k % SUBSTEPS == 0:

@@ -28,7 +28,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from sts_monitor.core.synth.fast_stack import stack_last
+
 from sts_monitor.core.body import anthropometrics as anth
+from sts_monitor.core.synth import passive_moments as pm
+from sts_monitor.core.synth.joint_strength import JointStrength
 from sts_monitor.errors import StsMonitorError
 
 G = 9.81
@@ -37,40 +41,6 @@ Array = NDArray[np.float64]
 
 class ModelError(StsMonitorError):
     """Bad model parameters or an unreachable configuration."""
-
-
-@dataclass(frozen=True)
-class StrengthLimits:
-    """Maximal voluntary joint moments [N m], anatomical directions, both legs together.
-
-    Defaults per kg of body mass and per leg (doubled for the lumped legs): knee extension
-    2.0 N m/kg and flexion 1.0 N m/kg, at the lower end of the pooled 95 % confidence intervals of
-    isometric knee strength of healthy adults in the meta-analysis of Sarabon, Kozinc & Perman
-    (2021, Front. Physiol. 12:767941; mid-range knee angle: extension women 2.08-2.74, men
-    2.92-3.45 N m/kg; flexion men 1.15-1.62 N m/kg). Ankle plantarflexion 1.5, dorsiflexion 0.6,
-    hip extension 1.8 and hip flexion 1.2 N m/kg are rounded values of the same order as the
-    normative strengths Norman-Gerum & McPhee compare with in their Fig. 4 (Schultz et al. 1992,
-    J. Biomech. 25:1383); those four are assumptions, not a fitted table.
-    """
-
-    ankle_plantarflexion: float
-    ankle_dorsiflexion: float
-    knee_extension: float
-    knee_flexion: float
-    hip_extension: float
-    hip_flexion: float
-
-    @classmethod
-    def for_subject(cls, mass_kg: float, factor: float = 1.0) -> "StrengthLimits":
-        """Limits scaled with body mass and a subject strength factor (1 = typical)."""
-        k = mass_kg * factor
-        return cls(3.0 * k, 1.2 * k, 4.0 * k, 2.0 * k, 3.6 * k, 2.4 * k)
-
-    def bounds(self) -> tuple[Array, Array]:
-        """Lower and upper bounds on ``tau = [tau_A, tau_K, tau_H]`` (model sign convention)."""
-        lo = np.array([-self.ankle_dorsiflexion, -self.knee_extension, -self.hip_flexion])
-        hi = np.array([self.ankle_plantarflexion, self.knee_flexion, self.hip_extension])
-        return lo, hi
 
 
 @dataclass(frozen=True)
@@ -91,7 +61,7 @@ class ThreeLinkBody:
     heel: float  # heel (back of the support) relative to the ankle, negative [m]
     mtp: float  # ball of the foot (front of the support, "toe" marker) [m]
     toe_tip: float  # tip of the toes [m]
-    strength: StrengthLimits
+    strength: JointStrength
     buttock: tuple[float, float] = (-0.085, -0.02)  # contact point in the HAT frame (along, normal)
     waist: float = 0.10  # cable attachment above the hip along the HAT [m]
     seat_stiffness: float = 3.0e4  # Kelvin-Voigt buttocks [N/m]
@@ -108,11 +78,19 @@ class ThreeLinkBody:
         return self.toe_tip - self.heel
 
     def with_strength_factor(self, factor: float) -> "ThreeLinkBody":
-        """The same body with strength limits scaled by ``factor``."""
-        return replace(self, strength=StrengthLimits.for_subject(self.mass, factor))
+        """The same body with its maximal joint moments scaled by ``factor``."""
+        st = self.strength
+        return replace(self, strength=JointStrength.for_subject(self.sex, self.height, self.mass, st.age, factor))
+
+    def strength_bounds(self, theta: Array, dtheta: Array) -> tuple[Array, Array]:
+        """Bounds (lo, hi), each (..., 3), on the active ``tau`` at a state (Anderson et al. 2007)."""
+        ang = stack_last(0.5 * np.pi - theta[..., 0], theta[..., 1] - theta[..., 0], theta[..., 1] - theta[..., 2])
+        rate = stack_last(-dtheta[..., 0], dtheta[..., 1] - dtheta[..., 0], dtheta[..., 1] - dtheta[..., 2])
+        return self.strength.bounds(ang, rate)
 
 
-def make_body(sex: str, height_m: float, mass_kg: float, strength_factor: float = 1.0) -> ThreeLinkBody:
+def make_body(sex: str, height_m: float, mass_kg: float, strength_factor: float = 1.0, age: float = 25.0
+              ) -> ThreeLinkBody:
     """Build a :class:`ThreeLinkBody` from de Leva's tables for a subject.
 
     Parameters
@@ -121,7 +99,10 @@ def make_body(sex: str, height_m: float, mass_kg: float, strength_factor: float 
     height_m, mass_kg : float
         Stature [m] and body mass [kg].
     strength_factor : float
-        Multiplies the default strength limits (1 = typical adult).
+        Multiplies the maximal joint moments of Anderson et al. 2007 (1 = the mean of the subject's
+        sex and age group).
+    age : float
+        Age [years] (strength by age group; Holmes et al.'s subjects were 18-32).
 
     Returns
     -------
@@ -166,7 +147,7 @@ def make_body(sex: str, height_m: float, mass_kg: float, strength_factor: float 
         heel=fr["heel"] * fl,
         mtp=fr["mtp"] * fl,
         toe_tip=fr["toe_tip"] * fl,
-        strength=StrengthLimits.for_subject(mass_kg, strength_factor),
+        strength=JointStrength.for_subject(sex, height_m, mass_kg, age, strength_factor),
     )
 
 
@@ -175,11 +156,11 @@ def make_body(sex: str, height_m: float, mass_kg: float, strength_factor: float 
 
 
 def _e(th: Array) -> Array:
-    return np.stack([np.cos(th), np.sin(th)], axis=-1)
+    return stack_last(np.cos(th), np.sin(th))
 
 
 def _ep(th: Array) -> Array:
-    return np.stack([-np.sin(th), np.cos(th)], axis=-1)
+    return stack_last(-np.sin(th), np.cos(th))
 
 
 def _coeffs(body: ThreeLinkBody) -> Array:
@@ -196,7 +177,7 @@ def joint_positions(body: ThreeLinkBody, theta: Array) -> dict[str, Array]:
     knee = l1 * e[..., 0, :]
     hip = knee + l2 * e[..., 1, :]
     e3 = e[..., 2, :]
-    n3 = np.stack([np.sin(theta[..., 2]), -np.cos(theta[..., 2])], axis=-1)
+    n3 = stack_last(np.sin(theta[..., 2]), -np.cos(theta[..., 2]))
     return {
         "ankle": np.zeros_like(knee),
         "knee": knee,
@@ -218,13 +199,12 @@ def com_state(body: ThreeLinkBody, theta: Array, dtheta: Array, ddtheta: Array) 
 
     The feet are excluded, as in the 3-segment CoM of Holmes et al. 2020 §2.1.2.
     """
-    a = _coeffs(body)
-    w = body.masses / body.masses.sum()
-    e, ep = _e(theta), _ep(theta)
-    aw = w @ a  # (3,) weight of each angle's unit vector
-    pos = np.einsum("j,...jk->...k", aw, e)
-    vel = np.einsum("j,...jk->...k", aw, ep * dtheta[..., None])
-    acc = np.einsum("j,...jk->...k", aw, ep * ddtheta[..., None] - e * (dtheta**2)[..., None])
+    aw = (body.masses / body.masses.sum()) @ _coeffs(body)  # (3,) weight of each angle's unit vector
+    c, s = np.cos(theta), np.sin(theta)
+    w2 = dtheta**2
+    pos = stack_last(np.sum(aw * c, axis=-1), np.sum(aw * s, axis=-1))
+    vel = stack_last(np.sum(aw * -s * dtheta, axis=-1), np.sum(aw * c * dtheta, axis=-1))
+    acc = stack_last(np.sum(aw * (-s * ddtheta - c * w2), axis=-1), np.sum(aw * (c * ddtheta - s * w2), axis=-1))
     return pos, vel, acc
 
 
@@ -246,8 +226,8 @@ def leg_inverse_kinematics(body: ThreeLinkBody, hip: Array) -> tuple[Array, Arra
     cos_a = (l1 * l1 + dc * dc - l2 * l2) / (2.0 * l1 * dc)
     alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
     th1 = beta - alpha
-    knee = l1 * np.stack([np.cos(th1), np.sin(th1)], axis=-1)
-    hipc = np.stack([dc * np.cos(beta), dc * np.sin(beta)], axis=-1)
+    knee = l1 * stack_last(np.cos(th1), np.sin(th1))
+    hipc = stack_last(dc * np.cos(beta), dc * np.sin(beta))
     th2 = np.arctan2(hipc[..., 1] - knee[..., 1], hipc[..., 0] - knee[..., 0])
     th2 = np.where(th2 < 0.0, th2 + 2 * np.pi, th2)
     return th1, th2, err
@@ -271,44 +251,83 @@ def controls_to_joint_space(
     """
     th1, th2, err = leg_inverse_kinematics(body, x[..., :2])
     l1, l2 = body.lengths[0], body.lengths[1]
-    ep1, ep2 = _ep(th1), _ep(th2)
-    jac = np.stack([l1 * ep1, l2 * ep2], axis=-1)  # (..., 2, 2): d hip / d [th1, th2]
-    det = jac[..., 0, 0] * jac[..., 1, 1] - jac[..., 0, 1] * jac[..., 1, 0]
+    c1, s1, c2, s2 = np.cos(th1), np.sin(th1), np.cos(th2), np.sin(th2)
+    # d hip / d [th1, th2] = [[-l1 s1, -l2 s2], [l1 c1, l2 c2]]
+    j00, j01, j10, j11 = -l1 * s1, -l2 * s2, l1 * c1, l2 * c2
+    det = j00 * j11 - j01 * j10
     det = np.where(np.abs(det) < 1e-6, np.copysign(1e-6, det + 1e-300), det)
-    inv = np.stack(
-        [np.stack([jac[..., 1, 1], -jac[..., 0, 1]], -1), np.stack([-jac[..., 1, 0], jac[..., 0, 0]], -1)],
-        axis=-2,
-    ) / det[..., None, None]
-    w12 = np.einsum("...ij,...j->...i", inv, dx[..., :2])
-    cent = -(l1 * _e(th1) * (w12[..., 0] ** 2)[..., None] + l2 * _e(th2) * (w12[..., 1] ** 2)[..., None])
-    a12 = np.einsum("...ij,...j->...i", inv, ddx[..., :2] - cent)
-    theta = np.stack([th1, th2, x[..., 2]], axis=-1)
-    dtheta = np.concatenate([w12, dx[..., 2:3]], axis=-1)
-    ddtheta = np.concatenate([a12, ddx[..., 2:3]], axis=-1)
+    vx, vy = dx[..., 0], dx[..., 1]
+    w1 = (j11 * vx - j01 * vy) / det
+    w2 = (-j10 * vx + j00 * vy) / det
+    # hip acceleration minus the centripetal part, then the same inverse
+    ax = ddx[..., 0] + l1 * c1 * w1**2 + l2 * c2 * w2**2
+    ay = ddx[..., 1] + l1 * s1 * w1**2 + l2 * s2 * w2**2
+    a1 = (j11 * ax - j01 * ay) / det
+    a2 = (-j10 * ax + j00 * ay) / det
+    theta = stack_last(th1, th2, x[..., 2])
+    dtheta = stack_last(w1, w2, dx[..., 2])
+    ddtheta = stack_last(a1, a2, ddx[..., 2])
     return theta, dtheta, ddtheta, err
 
 
 def relative_angles(theta: Array) -> Array:
     """``phi = [ankle, knee flexion, hip]`` from absolute angles."""
-    return np.stack([theta[..., 0], theta[..., 1] - theta[..., 0], theta[..., 2] - theta[..., 1]], axis=-1)
+    return stack_last(theta[..., 0], theta[..., 1] - theta[..., 0], theta[..., 2] - theta[..., 1])
 
 
 def anatomical_angles_deg(theta: Array) -> Array:
     """Ankle dorsiflexion, knee flexion and hip flexion [deg] (0 when standing upright)."""
     th = np.asarray(theta, dtype=float)
     return np.degrees(
-        np.stack([np.pi / 2 - th[..., 0], th[..., 1] - th[..., 0], th[..., 1] - th[..., 2]], axis=-1)
+        stack_last(np.pi / 2 - th[..., 0], th[..., 1] - th[..., 0], th[..., 1] - th[..., 2])
     )
 
 
 def anatomical_moments(tau: Array) -> Array:
     """Ankle plantarflexion, knee extension and hip extension moments [N m]."""
     tau = np.asarray(tau, dtype=float)
-    return np.stack([tau[..., 0], -tau[..., 1], tau[..., 2]], axis=-1)
+    return stack_last(tau[..., 0], -tau[..., 1], tau[..., 2])
 
 
 # ---------------------------------------------------------------------------------------------
 # dynamics
+
+
+_MASS_CONSTANTS: dict[int, tuple[ThreeLinkBody, Array, Array]] = {}
+
+
+def _mass_constants(body: ThreeLinkBody) -> tuple[Array, Array, Array]:
+    """``mab[j, k] = sum_i m_i a_ij a_ik``, ``mv_j = sum_i m_i a_ij`` and the inertias (3,), cached per body."""
+    hit = _MASS_CONSTANTS.get(id(body))
+    if hit is None or hit[0] is not body:
+        a = _coeffs(body)
+        hit = (body, np.einsum("i,ij,ik->jk", body.masses, a, a), body.masses @ a)
+        if len(_MASS_CONSTANTS) > 256:
+            _MASS_CONSTANTS.clear()
+        _MASS_CONSTANTS[id(body)] = hit
+    return hit[1], hit[2], body.inertias
+
+
+def _mass_entries(body: ThreeLinkBody, theta: Array, dtheta: Array) -> tuple[tuple[Array, ...], Array]:
+    """The six distinct entries ``(M00, M01, M02, M11, M12, M22)`` of the mass matrix and the bias ``h``.
+
+    Only the three angle differences enter: ``M_jk = mab_jk cos(th_k - th_j)`` off the diagonal,
+    ``h_j = -sum_k mab_jk sin(th_k - th_j) w_k^2 + g mv_j cos(th_j)``.
+    """
+    mab, mv, inertia = _mass_constants(body)
+    th = np.asarray(theta, dtype=float)
+    w2 = np.asarray(dtheta, dtype=float) ** 2
+    d01, d02, d12 = th[..., 1] - th[..., 0], th[..., 2] - th[..., 0], th[..., 2] - th[..., 1]
+    c01, c02, c12 = np.cos(d01), np.cos(d02), np.cos(d12)
+    s01, s02, s12 = np.sin(d01), np.sin(d02), np.sin(d12)
+    ones = np.ones_like(d01)
+    entries = (ones * (mab[0, 0] + inertia[0]), mab[0, 1] * c01, mab[0, 2] * c02,
+               ones * (mab[1, 1] + inertia[1]), mab[1, 2] * c12, ones * (mab[2, 2] + inertia[2]))
+    gc = G * mv * np.cos(th)
+    h0 = -(mab[0, 1] * s01 * w2[..., 1] + mab[0, 2] * s02 * w2[..., 2]) + gc[..., 0]
+    h1 = -(-mab[0, 1] * s01 * w2[..., 0] + mab[1, 2] * s12 * w2[..., 2]) + gc[..., 1]
+    h2 = -(-mab[0, 2] * s02 * w2[..., 0] - mab[1, 2] * s12 * w2[..., 1]) + gc[..., 2]
+    return entries, stack_last(h0, h1, h2)
 
 
 def mass_matrix_and_bias(body: ThreeLinkBody, theta: Array, dtheta: Array) -> tuple[Array, Array]:
@@ -316,13 +335,37 @@ def mass_matrix_and_bias(body: ThreeLinkBody, theta: Array, dtheta: Array) -> tu
 
     ``h`` holds the centripetal and gravity terms for absolute angles.
     """
-    a = _coeffs(body)
-    mab = np.einsum("i,ij,ik->jk", body.masses, a, a)
-    gv = G * (body.masses @ a)
-    diff = theta[..., None, :] - theta[..., :, None]  # [j, k] = th_k - th_j
-    mm = mab * np.cos(diff) + np.diag(body.inertias)
-    h = -np.einsum("...jk,...k->...j", mab * np.sin(diff), dtheta**2) + gv * np.cos(theta)
+    (m00, m01, m02, m11, m12, m22), h = _mass_entries(body, theta, dtheta)
+    mm = np.stack([stack_last(m00, m01, m02), stack_last(m01, m11, m12), stack_last(m02, m12, m22)], -2)
     return mm, h
+
+
+def _mass_times(entries: tuple[Array, ...], v: Array) -> Array:
+    m00, m01, m02, m11, m12, m22 = entries
+    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
+    return stack_last(m00 * v0 + m01 * v1 + m02 * v2, m01 * v0 + m11 * v1 + m12 * v2, m02 * v0 + m12 * v1 + m22 * v2)
+
+
+def _solve_mass(entries: tuple[Array, ...], q: Array) -> Array:
+    """Solve ``M x = q`` for the symmetric 3 x 3 mass matrices by Cramer's rule."""
+    a, b, c, e, f, i = entries
+    co0, co1, co2 = e * i - f * f, f * c - b * i, b * f - e * c
+    det = a * co0 + b * co1 + c * co2
+    q0, q1, q2 = q[..., 0], q[..., 1], q[..., 2]
+    x0 = (q0 * co0 + q1 * co1 + q2 * co2) / det
+    x1 = (q0 * co1 + q1 * (a * i - c * c) + q2 * (b * c - a * f)) / det
+    x2 = (q0 * co2 + q1 * (b * c - a * f) + q2 * (a * e - b * b)) / det
+    return stack_last(x0, x1, x2)
+
+
+def _link_momentum_rate(body: ThreeLinkBody, theta: Array, dtheta: Array, ddtheta: Array) -> Array:
+    """``sum_i m_i a_i`` (..., 2): the rate of linear momentum of the three links."""
+    _, mv, _ = _mass_constants(body)
+    c, s = np.cos(theta), np.sin(theta)
+    w2 = dtheta**2
+    ax = np.sum(mv * (-s * ddtheta - c * w2), axis=-1)
+    ay = np.sum(mv * (c * ddtheta - s * w2), axis=-1)
+    return stack_last(ax, ay)
 
 
 def _point_jacobian_t(body: ThreeLinkBody, theta: Array, along: float, normal: float) -> Array:
@@ -335,62 +378,83 @@ def _point_jacobian_t(body: ThreeLinkBody, theta: Array, along: float, normal: f
 
 
 def _point_velocity(jt: Array, dtheta: Array) -> Array:
-    return np.einsum("...ji,...j->...i", jt, dtheta)
+    return np.sum(jt * dtheta[..., :, None], axis=-2)
+
+
+def _point_generalized(jt: Array, force: Array) -> Array:
+    """Generalised forces ``J^T F`` (..., 3) of a force (..., 2) at a point with transpose Jacobian ``jt``."""
+    return np.sum(jt * force[..., None, :], axis=-1)
 
 
 def seat_force(body: ThreeLinkBody, theta: Array, dtheta: Array, seat_height: float | Array) -> tuple[Array, Array]:
-    """Buttocks-chair contact force on the body (..., 2) and the buttock transpose Jacobian.
+    """Buttocks-chair contact force on the body (..., 2) and its generalised forces ``J^T F`` (..., 3).
 
     Kelvin-Voigt element with a gap (force only while the buttock point is below the seat
     surface, never pulling), tanh-regularised Coulomb friction (Norman-Gerum & McPhee, Methods).
-    ``seat_height`` is the seat surface above the floor [m].
+    ``seat_height`` is the seat surface above the floor [m]. The buttock point is
+    ``hip + a e3 + n n3`` with ``(a, n) = body.buttock``, ``e3 = (c3, s3)``, ``n3 = (s3, -c3)``.
     """
-    pts = joint_positions(body, theta)
-    b = pts["buttock"]
-    jt = _point_jacobian_t(body, theta, *body.buttock)
-    vb = _point_velocity(jt, dtheta)
-    pen = (seat_height - body.ankle_height) - b[..., 1]
-    fn = np.where(pen > 0.0, body.seat_stiffness * pen - body.seat_damping * vb[..., 1], 0.0)
+    th = np.asarray(theta, dtype=float)
+    w = np.asarray(dtheta, dtype=float)
+    l1, l2 = body.lengths[0], body.lengths[1]
+    along, normal = body.buttock
+    c, s = np.cos(th), np.sin(th)
+    c1, c2, c3, s1, s2, s3 = c[..., 0], c[..., 1], c[..., 2], s[..., 0], s[..., 1], s[..., 2]
+    y = l1 * s1 + l2 * s2 + along * s3 - normal * c3
+    # columns of the Jacobian of the buttock point: d/d th_i
+    j1x, j1y = -l1 * s1, l1 * c1
+    j2x, j2y = -l2 * s2, l2 * c2
+    j3x, j3y = -along * s3 + normal * c3, along * c3 + normal * s3
+    vx = j1x * w[..., 0] + j2x * w[..., 1] + j3x * w[..., 2]
+    vy = j1y * w[..., 0] + j2y * w[..., 1] + j3y * w[..., 2]
+    pen = (seat_height - body.ankle_height) - y
+    fn = np.where(pen > 0.0, body.seat_stiffness * pen - body.seat_damping * vy, 0.0)
     fn = np.maximum(fn, 0.0)
-    ft = -body.seat_friction * fn * np.tanh(vb[..., 0] / body.seat_slip_velocity)
-    return np.stack([ft, fn], axis=-1), jt
+    ft = -body.seat_friction * fn * np.tanh(vx / body.seat_slip_velocity)
+    gen = stack_last(j1x * ft + j1y * fn, j2x * ft + j2y * fn, j3x * ft + j3y * fn)
+    return stack_last(ft, fn), gen
 
 
 def passive_moments(body: ThreeLinkBody, theta: Array, dtheta: Array) -> Array:
-    """Passive joint moments (..., 3) in the ``tau`` convention: damping, elasticity, knee limit.
+    """Passive joint moments (..., 3) in the ``tau`` convention: elasticity, damping, knee limit.
 
-    Elastic moments are double exponentials of the relative joint angles, stiffening towards the
-    ends of the range (the form of Riener & Edrich 1999, coefficients rounded).
+    Elastic moments: Riener & Edrich (1999) for both legs (:mod:`passive_moments`), as Norman-Gerum &
+    McPhee; viscous joint damping ``joint_damping``; the knee-extension limit (a stiff spring once
+    the knee hyperextends; Norman-Gerum & McPhee constrain the knee from extending beyond straight).
     """
-    phi = relative_angles(theta)
-    dphi = relative_angles(dtheta)
-    lo = np.array([np.radians(60.0), np.radians(5.0), np.radians(-135.0)])
-    hi = np.array([np.radians(130.0), np.radians(145.0), np.radians(15.0)])
-    k = np.array([3.0, 2.0, 3.0])
-    b = np.array([6.0, 6.0, 6.0])
-    el = k * np.exp(np.minimum(-b * (phi - lo), 50.0)) - k * np.exp(np.minimum(-b * (hi - phi), 50.0))
-    el = np.clip(el, -500.0, 500.0)
-    tau = el - body.joint_damping * dphi
-    knee = phi[..., 1]
-    lim = np.where(knee < 0.0, -body.knee_limit_stiffness * knee - body.knee_limit_damping * np.minimum(dphi[..., 1], 0.0), 0.0)
-    tau = tau + np.stack([np.zeros_like(lim), lim, np.zeros_like(lim)], axis=-1)
+    th = np.asarray(theta, dtype=float)
+    w = np.asarray(dtheta, dtype=float)
+    b = body.joint_damping
+    tau = pm.elastic_moments(th)  # a new array: the other terms are added in place
+    dknee = w[..., 1] - w[..., 0]
+    tau[..., 0] -= b[0] * w[..., 0]
+    tau[..., 1] -= b[1] * dknee
+    tau[..., 2] -= b[2] * (w[..., 2] - w[..., 1])
+    knee = th[..., 1] - th[..., 0]
+    tau[..., 1] += np.where(knee < 0.0, -body.knee_limit_stiffness * knee
+                            - body.knee_limit_damping * np.minimum(dknee, 0.0), 0.0)
     return tau
 
 
 def torques_to_generalized(tau: Array) -> Array:
     """Generalised forces of joint moments for absolute angles: ``[tA - tK, tK - tH, tH]``."""
-    return np.stack([tau[..., 0] - tau[..., 1], tau[..., 1] - tau[..., 2], tau[..., 2]], axis=-1)
+    return stack_last(tau[..., 0] - tau[..., 1], tau[..., 1] - tau[..., 2], tau[..., 2])
 
 
 def generalized_to_torques(q: Array) -> Array:
     """Inverse of :func:`torques_to_generalized`."""
-    return np.stack([q[..., 0] + q[..., 1] + q[..., 2], q[..., 1] + q[..., 2], q[..., 2]], axis=-1)
+    return stack_last(q[..., 0] + q[..., 1] + q[..., 2], q[..., 1] + q[..., 2], q[..., 2])
 
 
 def cable_generalized(body: ThreeLinkBody, theta: Array, force: Array) -> Array:
     """Generalised forces of a force (..., 2) applied at the waist belt."""
-    jt = _point_jacobian_t(body, theta, body.waist, 0.0)
-    return np.einsum("...ji,...i->...j", jt, force)
+    th = np.asarray(theta, dtype=float)
+    f = np.asarray(force, dtype=float)
+    fx, fy = f[..., 0], f[..., 1]
+    c, s = np.cos(th), np.sin(th)
+    l1, l2, a = body.lengths[0], body.lengths[1], body.waist
+    return stack_last(l1 * (-s[..., 0] * fx + c[..., 0] * fy), l2 * (-s[..., 1] * fx + c[..., 1] * fy),
+                      a * (-s[..., 2] * fx + c[..., 2] * fy))
 
 
 @dataclass
@@ -426,9 +490,9 @@ def inverse_dynamics(
     foot or the heel).
     """
     theta = np.asarray(theta, dtype=float)
-    mm, h = mass_matrix_and_bias(body, theta, dtheta)
-    fseat, jb = seat_force(body, theta, dtheta, seat_height)
-    q = np.einsum("...jk,...k->...j", mm, ddtheta) + h - np.einsum("...ji,...i->...j", jb, fseat)
+    entries, h = _mass_entries(body, theta, dtheta)
+    fseat, qseat = seat_force(body, theta, dtheta, seat_height)
+    q = _mass_times(entries, ddtheta) + h - qseat
     fext = fseat.copy()
     if cable is not None:
         cable = np.broadcast_to(np.asarray(cable, dtype=float), fseat.shape)
@@ -437,11 +501,7 @@ def inverse_dynamics(
     tau_total = generalized_to_torques(q)
     tau = tau_total - passive_moments(body, theta, dtheta)
     # Newton for the three links: R + F_ext - sum m g = sum m a
-    a = _coeffs(body)
-    e, ep = _e(theta), _ep(theta)
-    acc = np.einsum("ij,...jk->...ik", a, ep * ddtheta[..., None] - e * (dtheta**2)[..., None])
-    ma = np.einsum("i,...ik->...k", body.masses, acc)
-    r = ma - fext
+    r = _link_momentum_rate(body, theta, dtheta, ddtheta) - fext
     r[..., 1] += body.masses.sum() * G
     return _foot_equilibrium(body, tau, tau_total, fseat, r)
 
@@ -474,13 +534,12 @@ def forward_accelerations(
 
     Returns ``(ddtheta, seat_force)``.
     """
-    mm, h = mass_matrix_and_bias(body, theta, dtheta)
-    fseat, jb = seat_force(body, theta, dtheta, seat_height)
-    q = torques_to_generalized(tau + passive_moments(body, theta, dtheta)) - h
-    q = q + np.einsum("...ji,...i->...j", jb, fseat)
+    entries, h = _mass_entries(body, theta, dtheta)
+    fseat, qseat = seat_force(body, theta, dtheta, seat_height)
+    q = torques_to_generalized(tau + passive_moments(body, theta, dtheta)) - h + qseat
     if cable is not None:
         q = q + cable_generalized(body, theta, cable)
-    return np.linalg.solve(mm, q[..., None])[..., 0], fseat
+    return _solve_mass(entries, q), fseat
 
 
 def foot_loads(
@@ -493,12 +552,8 @@ def foot_loads(
     cable: Array | None = None,
 ) -> InverseDynamicsResult:
     """Foot equilibrium for a simulated state (forces known, accelerations from the integrator)."""
-    a = _coeffs(body)
-    e, ep = _e(theta), _ep(theta)
-    acc = np.einsum("ij,...jk->...ik", a, ep * ddtheta[..., None] - e * (dtheta**2)[..., None])
-    ma = np.einsum("i,...ik->...k", body.masses, acc)
     fext = seat if cable is None else seat + cable
-    r = ma - fext
+    r = _link_momentum_rate(body, theta, dtheta, ddtheta) - fext
     r[..., 1] += body.masses.sum() * G
     tau_total = tau + passive_moments(body, theta, dtheta)
     return _foot_equilibrium(body, tau, tau_total, seat, r)

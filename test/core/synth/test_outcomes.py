@@ -45,9 +45,13 @@ def _spec(body, paths, name, pull_at=None, direction="backward", level="high"):
 
 @pytest.fixture(scope="module")
 def trials():
-    # a tall, slightly weak subject: with joint PD tracking alone (no ankle balance term) its CoM
-    # drifted 9 cm back after standing up
-    body = tlm.make_body("M", 1.85, MASS, 0.9)
+    # a tall subject: with joint PD tracking alone (no ankle balance term) its CoM drifted 9 cm back
+    # after standing up. Strength factor 2: the hand-made (not optimised, its centre of pressure briefly
+    # leaves the feet) motion asks a 0.9-strength subject for up to 2.7x the ankle and 1.3x the knee
+    # moment of Anderson et al.'s angle- and velocity-dependent strength (joint_strength); the
+    # saturated tracking then lags: it sat back unperturbed at 0.9-1.1, and at 1.3-1.5 its CoM was
+    # still 2-4 cm behind the reference when standing was reached. At 2 it tracks the motion.
+    body = tlm.make_body("M", 1.85, MASS, 2.0)
     seat = mot.thighs_horizontal_seat_height(body)
     feasible = simple_paths(body, seat, -0.08, 1.6)
     too_far = simple_paths(body, seat, 0.0, 2.0)
