@@ -106,6 +106,7 @@ def test_cable_pull_shape():
 # --- nominal optimisation (issue 4, part A) -------------------------------------------------
 
 from sts_monitor.core.synth import motion as mot  # noqa: E402
+from sts_monitor.core.synth import motion_cost as mc  # noqa: E402
 from sts_monitor.core.synth import optimizer as so  # noqa: E402
 
 
@@ -149,7 +150,7 @@ def test_time_path_degree_elevation_keeps_values_and_rates():
 def test_layout_keeps_the_paper_window_and_time_order():
     body = tlm.make_body("M", 1.75, 70.0)
     paths = so._prepare(body, 0.46, 0.0, None, 2.0)
-    lay = so._Layout(paths.degrees, paths.postures, 0.46)
+    lay = mc.PathLayout(paths.degrees, paths.postures, 0.46)
     p = lay.pack(paths)
     back = lay.paths(p)
     for t0, t1 in zip(paths.times, back.times):
@@ -157,7 +158,7 @@ def test_layout_keeps_the_paper_window_and_time_order():
     rng = np.random.default_rng(5)
     times, _ = lay.unpack(p + rng.normal(scale=3.0, size=(4, p.size)))
     for tk in times:  # eq. 3 for any parameter vector; motion component on [0.5, 4.5] s
-        assert np.all(np.diff(tk, axis=1) >= so.MIN_GAP - 1e-12)
+        assert np.all(np.diff(tk, axis=1) >= mc.MIN_GAP - 1e-12)
         np.testing.assert_allclose(tk[:, 0], mot.T_SIT_END)
         np.testing.assert_allclose(tk[:, -1], mot.T_STAND_START)
 
@@ -168,7 +169,7 @@ def test_feasibility_constraints_agree_with_eqs_8_to_10():
     upright = np.array([np.pi / 2, np.pi / 2, np.pi / 2])
     x_ok = np.array([0.0, 0.8, np.pi / 2])
     ok = tlm.inverse_dynamics(b, upright, z, z, 0.0)
-    c_ok = so._feasibility(b, x_ok, ok)
+    c_ok = mc.feasibility(b, x_ok, ok)
     assert np.all(c_ok > 0) and ok.error_tip == 0.0
     # random accelerations: whenever eq. 10 reports tipping over the toes (heel) the toe (heel)
     # constraint is negative, and where both hold the tip error is zero
@@ -176,7 +177,7 @@ def test_feasibility_constraints_agree_with_eqs_8_to_10():
     ddth = rng.normal(scale=4.0, size=(400, 3))
     th = np.broadcast_to(upright, (400, 3))
     d = tlm.inverse_dynamics(b, th, np.zeros((400, 3)), ddth, 0.0)
-    c = so._feasibility(b, np.broadcast_to(x_ok, (400, 3)), d)
+    c = mc.feasibility(b, np.broadcast_to(x_ok, (400, 3)), d)
     on = d.normal > 0
     assert np.any(d.error_tip[on] > 0) and np.any(d.error_tip[on] < 0)
     assert np.all(c[on & (d.error_tip > 0), 0] < 0) and np.all(c[on & (d.error_tip < 0), 1] < 0)
@@ -200,17 +201,19 @@ def test_short_optimisation_has_zero_foot_errors():
 
 
 def test_a_seated_posture_with_unloaded_feet_is_refused_at_once(monkeypatch):
-    """Seed 2026's S07 (1.52 m, 44.9 kg): the model's seated posture leaves the feet unloaded, so
-    eq. 8 fails before the rise; optimize_nominal must say so instead of trying every start."""
+    """A seat whose buttock contact lies far behind the feet cannot leave the feet loaded (eq. 8) at any
+    hip height; optimize_nominal must say so instead of trying every start."""
+    from dataclasses import replace
+
     from sts_monitor.core.synth import optimizer as so
 
     def no_pass(*a, **k):
         raise AssertionError("an optimisation pass was started for an infeasible seated posture")
 
     monkeypatch.setattr(so, "optimize_sts", no_pass)
-    body = tlm.make_body("F", 1.519, 44.9, 0.803)
-    with pytest.raises(so.OptimizationError, match=r"feet carry .* while seated.*eq\. 8"):
-        so.optimize_nominal(body, 0.34, "N")
-    ok = tlm.make_body("M", 1.706, 63.0, 0.83)  # S01 of the same seed: ~36 % of body weight on the feet
+    ok = tlm.make_body("F", 1.519, 44.9, 0.803)  # seed 2026's S07, refused before the seated posture was fixed
     with pytest.raises(AssertionError, match="optimisation pass was started"):
-        so.optimize_nominal(ok, 0.42, "N")
+        so.optimize_nominal(ok, 0.34, "N")
+    bad = replace(ok, heel=-0.004, mtp=0.004)  # an 8 mm foot: no seated load keeps its centre of pressure on it
+    with pytest.raises(so.OptimizationError, match=r"feet loaded"):
+        so.optimize_nominal(bad, 0.34, "N")
