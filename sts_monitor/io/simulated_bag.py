@@ -35,7 +35,7 @@ class SimulatedBag:
         s = ss.summarize(self.session)
         s.update({"config": self.session.config.as_dict(), "trials": self.written["trials"],
                   "simulate_s": round(self.simulate_s, 2), "nominal_durations_s": self.session.nominal_durations,
-                  "skipped": self.session.skipped})
+                  "skipped": self.session.skipped, "excluded": self.session.excluded})
         return s
 
 
@@ -44,7 +44,8 @@ def simulate_to_bag(config: sp.SessionConfig, out: Path, cache_dir: Path | None,
                     progress: Progress | None = None) -> SimulatedBag:
     """Simulate the session of ``config`` (nominal motions cached in ``cache_dir``) and write it to ``out``."""
     t0 = time.monotonic()
-    session = ss.simulate_session(config, make_cached_provider(cache_dir, max_degree, config), progress=progress)
+    provider = make_cached_provider(cache_dir, max_degree, config)
+    session = ss.simulate_session(config, provider, progress=progress, shifted=provider.shifted)
     simulate_s = time.monotonic() - t0
     written = write_session(session, out, progress=progress, frame_rate=frame_rate, marker_noise=marker_noise)
     return SimulatedBag(session, written, simulate_s)

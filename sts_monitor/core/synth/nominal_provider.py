@@ -6,6 +6,13 @@ optimised nominal motion (Norman-Gerum & McPhee: Bézier paths under eqs. 8-11) 
 JSON file per motion, so a session, a bench or the simulated-subject node optimises each
 (subject, strategy) once. Given the session's :class:`~sts_monitor.core.synth.session_plan.SessionConfig`,
 its first call optimises every missing motion of the session at once in a pool of processes.
+
+Foot-shift trials (:meth:`CachedNominalProvider.shifted`): the subject's nominal motion re-posed for
+the moved feet (:func:`session_simulation.shifted_paths`) when it is feasible (eqs. 8-11 and the
+strength on a 1 ms grid); otherwise re-optimised from it at the nominal's degree (a warm start;
+one pass, no elevation -- the nominal motion's convergence is taken over). A foot position at which
+no feasible motion is found raises :class:`NominalMotionError`: the session leaves its trials out,
+as Holmes et al. left out the foot positions at which their subjects could not rise (§2.1.3).
 """
 
 from __future__ import annotations
@@ -26,13 +33,13 @@ from sts_monitor.core.synth import session_simulation as ss
 from sts_monitor.core.synth import three_link_model as tlm
 from sts_monitor.errors import StsMonitorError
 
-CACHE_VERSION = "nominal-v6"  # bump whenever the optimiser or the model changes
+CACHE_VERSION = "nominal-v7"  # bump whenever the optimiser or the model changes
 
 PathsDict = dict[str, Any]
 """A :class:`~sts_monitor.core.synth.motion.MotionPaths` as JSON-ready lists (the cache file's content)."""
 
-BodyArgs = tuple[str, float, float, float]
-"""(sex, height [m], mass [kg], strength factor): the arguments of :func:`three_link_model.make_body`."""
+BodyArgs = tuple[str, float, float, float, float]
+"""(sex, height [m], mass [kg], strength factor, age [y]): the arguments of :func:`three_link_model.make_body`."""
 
 
 class NominalMotionError(StsMonitorError):
@@ -47,12 +54,14 @@ class OptimisationJob:
     strategy: str
     max_degree: int
     template: PathsDict | None = None
+    foot_shift: float = 0.0
 
 
 def cache_key(subject: sp.SubjectSpec, strategy: str, max_degree: int) -> str:
     """The cache key of a cold-started motion: everything the optimiser's result depends on."""
-    return json.dumps([CACHE_VERSION, subject.sex, subject.height, subject.mass, subject.strength,
-                       subject.seat_height, strategy, max_degree, so.strategy_weights(strategy).__dict__])
+    return json.dumps([CACHE_VERSION, subject.sex, subject.height, subject.mass, subject.strength, subject.age,
+                       subject.seat_height, strategy, max_degree,
+                       so.strategy_weights(strategy, subject.pace_of(strategy)).__dict__])
 
 
 def paths_to_dict(paths: mot.MotionPaths) -> PathsDict:
@@ -70,7 +79,7 @@ def paths_from_dict(d: PathsDict) -> mot.MotionPaths:
 
 def body_of(subject: sp.SubjectSpec) -> tlm.ThreeLinkBody:
     """The three-link body of a simulated subject."""
-    return tlm.make_body(subject.sex, subject.height, subject.mass, subject.strength)
+    return ss.subject_body(subject)
 
 
 def optimise_job(job: OptimisationJob) -> PathsDict:
@@ -85,11 +94,19 @@ def optimise_job(job: OptimisationJob) -> PathsDict:
     template = None
     if job.template is not None:
         template = (tlm.make_body(*job.template["body"]), paths_from_dict(job.template))
+    what = f"{subject.subject} {job.strategy}" + (f" feet {job.foot_shift:+.2f} m" if job.foot_shift else "")
+    weights = so.strategy_weights(job.strategy, subject.pace_of(job.strategy))
     try:
-        res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
-                                  max_degree=job.max_degree)
+        if job.foot_shift:  # re-optimised from the re-posed nominal at its degree (module docstring)
+            assert template is not None
+            res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
+                                      foot_shift=job.foot_shift, max_degree=max(template[1].degrees), starts=(),
+                                      weights=weights)
+        else:
+            res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
+                                      max_degree=job.max_degree, weights=weights)
     except so.OptimizationError as exc:
-        raise NominalMotionError(f"the optimisation of {subject.subject} {job.strategy} failed: {exc}") from None
+        raise NominalMotionError(f"the optimisation of {what} failed: {exc}") from None
     return paths_to_dict(res.paths)
 
 
@@ -116,6 +133,7 @@ class CachedNominalProvider:
         # (subject id, strategy) -> (key, template subject or None when it is the template itself)
         self._plan: dict[tuple[str, str], tuple[str, sp.SubjectSpec | None]] = {}
         self._failed: dict[tuple[str, str], str] = {}
+        self._failed_shift: dict[tuple[str, str, float], str] = {}
         self._prefetched = config is None
 
     def __call__(self, body: tlm.ThreeLinkBody, subject: sp.SubjectSpec, strategy: str) -> mot.MotionPaths:
@@ -132,6 +150,36 @@ class CachedNominalProvider:
         self._plan.pop((subject.subject, strategy), None)  # optimised cold: stored under its own key
         self._store(self._key_of(subject, strategy), d)
         return paths_from_dict(d)
+
+    def shifted(self, body: tlm.ThreeLinkBody, subject: sp.SubjectSpec, strategy: str, foot_shift: float
+                ) -> mot.MotionPaths:
+        """The motion of a foot-shift trial (module docstring); raises :class:`NominalMotionError`."""
+        if foot_shift == 0.0:
+            return self(body, subject, strategy)
+        nominal = self(body, subject, strategy)
+        key = self._key_of(subject, strategy) + f"|shift:{foot_shift:+.4f}"
+        if (subject.subject, strategy, foot_shift) in self._failed_shift:
+            raise NominalMotionError(self._failed_shift[(subject.subject, strategy, foot_shift)])
+        cached = self._load_key(key, subject)
+        if cached is not None:
+            return cached
+        reposed = ss.shifted_paths(body, nominal, foot_shift)
+        if so.is_feasible(body, reposed, dt=0.001):
+            self._memory[key] = paths_to_dict(reposed)  # derived from the nominal: not worth a file
+            return reposed
+        job = self._shift_job(subject, strategy, foot_shift, nominal)
+        try:
+            d = optimise_job(job)
+        except NominalMotionError as exc:
+            self._failed_shift[(subject.subject, strategy, foot_shift)] = str(exc)
+            raise
+        self._store(key, d)
+        return paths_from_dict(d)
+
+    def _shift_job(self, subject: sp.SubjectSpec, strategy: str, foot_shift: float, nominal: mot.MotionPaths
+                   ) -> OptimisationJob:
+        body: BodyArgs = (subject.sex, subject.height, subject.mass, subject.strength, subject.age)
+        return OptimisationJob(subject, strategy, self.max_degree, dict(paths_to_dict(nominal), body=body), foot_shift)
 
     def _key_of(self, subject: sp.SubjectSpec, strategy: str) -> str:
         planned = self._plan.get((subject.subject, strategy))
@@ -153,7 +201,9 @@ class CachedNominalProvider:
 
     def _load(self, subject: sp.SubjectSpec, strategy: str) -> mot.MotionPaths | None:
         """The remembered or cached motion, if it is still feasible (else None)."""
-        key = self._key_of(subject, strategy)
+        return self._load_key(self._key_of(subject, strategy), subject)
+
+    def _load_key(self, key: str, subject: sp.SubjectSpec) -> mot.MotionPaths | None:
         d = self._memory.get(key)
         path = self._file_of(key)
         if d is None and path is not None and path.is_file():
@@ -180,19 +230,42 @@ class CachedNominalProvider:
                 self._plan[(s.subject, st)] = (cache_key(s, st, self.max_degree) + "|warm:" + base, ref)
         cold = [OptimisationJob(ref, st, self.max_degree) for st in config.strategies if self._load(ref, st) is None]
         warm_needed = [(s, st) for st in config.strategies for s in subjects[1:] if self._load(s, st) is None]
-        if not cold and not warm_needed:
-            return
         with ProcessPoolExecutor(max_workers=max(1, self.workers)) as pool:
-            # first the missing templates together with the warm starts whose template is cached
-            ready = [st for st in config.strategies if all(j.strategy != st for j in cold)]
-            self._run_all(pool, cold + self._warm_jobs(ref, warm_needed, ready))
-            done = [j.strategy for j in cold if (ref.subject, j.strategy) not in self._failed]
-            self._run_all(pool, self._warm_jobs(ref, warm_needed, done))
+            if cold or warm_needed:
+                # first the missing templates together with the warm starts whose template is cached
+                ready = [st for st in config.strategies if all(j.strategy != st for j in cold)]
+                self._run_all(pool, cold + self._warm_jobs(ref, warm_needed, ready))
+                done = [j.strategy for j in cold if (ref.subject, j.strategy) not in self._failed]
+                self._run_all(pool, self._warm_jobs(ref, warm_needed, done))
+            self._run_all(pool, self._shift_jobs(subjects))
+
+    def _shift_jobs(self, subjects: list[sp.SubjectSpec]) -> list[OptimisationJob]:
+        """Jobs for the session's foot positions whose re-posed nominal motion is infeasible."""
+        assert self.config is not None
+        jobs = []
+        for s in subjects:
+            body = body_of(s)
+            for st in self.config.strategies:
+                if (s.subject, st) in self._failed:
+                    continue
+                nominal = self._load(s, st)
+                if nominal is None:
+                    continue
+                for shift in self.config.foot_shifts:
+                    key = self._key_of(s, st) + f"|shift:{shift:+.4f}"
+                    if shift == 0.0 or self._load_key(key, s) is not None:
+                        continue
+                    reposed = ss.shifted_paths(body, nominal, shift)
+                    if so.is_feasible(body, reposed, dt=0.001):
+                        self._memory[key] = paths_to_dict(reposed)
+                    else:
+                        jobs.append(self._shift_job(s, st, shift, nominal))
+        return jobs
 
     def _warm_jobs(self, ref: sp.SubjectSpec, needed: list[tuple[sp.SubjectSpec, str]],
                    strategies: list[str]) -> list[OptimisationJob]:
         """Warm-start jobs of ``needed`` for ``strategies``, from ``ref``'s (now known) motions."""
-        body: BodyArgs = (ref.sex, ref.height, ref.mass, ref.strength)
+        body: BodyArgs = (ref.sex, ref.height, ref.mass, ref.strength, ref.age)
         return [OptimisationJob(s, st, self.max_degree, dict(self._memory[self._key_of(ref, st)], body=body))
                 for s, st in needed if st in strategies]
 
@@ -201,10 +274,16 @@ class CachedNominalProvider:
         futures = {pool.submit(optimise_job, j): j for j in jobs}
         for fut in as_completed(futures):
             job = futures[fut]
+            key = self._key_of(job.subject, job.strategy)
+            if job.foot_shift:
+                key += f"|shift:{job.foot_shift:+.4f}"
             try:
-                self._store(self._key_of(job.subject, job.strategy), fut.result())
+                self._store(key, fut.result())
             except NominalMotionError as exc:  # reported when the session asks for this motion
-                self._failed[(job.subject.subject, job.strategy)] = str(exc)
+                if job.foot_shift:
+                    self._failed_shift[(job.subject.subject, job.strategy, job.foot_shift)] = str(exc)
+                else:
+                    self._failed[(job.subject.subject, job.strategy)] = str(exc)
 
 
 def make_cached_provider(cache_dir: Path | None, max_degree: int, config: sp.SessionConfig | None = None,

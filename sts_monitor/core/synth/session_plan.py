@@ -12,22 +12,23 @@ session writer, marker noise and dropouts. The same ``seed`` with another ``tria
 second session of the *same* subjects with other trial draws: a held-out test session for a
 profile calibrated on the first (nominal motions are per subject, so they are shared and cached).
 
-Trial tempo: each trial stretches the subject's optimised motion of its strategy in time by a
-log-normal factor of mean 1 whose sigma (``TEMPO_SIGMA``) is derived from Table 1's spread of the
-trial time: its coefficient of variation c = SD/mean (N 0.18, MT 0.19, QS 0.40) is a log-normal
-sigma sqrt(ln(1 + c^2)) of 0.18 / 0.18 / 0.38. Part of Table 1's SD is between subjects, which our
-subjects' different optimised motions supply, so the within-subject sigma is set (seed 4, 3
-subjects, nominal cache v6) so that the session's coefficient of variation matches: N 0.12, MT
-0.15, QS 0.38; the factor is clipped to [0.8, 1.6]: time-scaling an optimised motion by less than ~0.85
-needs more torque than a strength-limited subject has, and such nominal trials stepped or sat.
+Tempo, between and within subjects. Holmes's trial times (trials.csv) spread both between subjects
+(log SD of the subject means: N 0.147, MT 0.143, QS 0.304) and within a subject (mean log SD of one
+subject's trials: N 0.100, MT 0.093, QS 0.253). Between subjects the bodies alone spread the
+optimised durations by only a few per cent, so each subject draws a pace per strategy
+(``SubjectSpec.pace``: log-normal, median 1, sigma ``PACE_SIGMA`` = Holmes's between-subject log SD):
+the duration the subject prefers relative to the cohort's. It enters the subject's own optimisation
+(:func:`motion_cost.strategy_weights`), so a brisk subject has an optimal brisk motion within
+their strength, not a slow motion played fast. Within a subject each trial stretches the optimised
+motion in time by a log-normal factor of mean 1 (``TEMPO_SIGMA`` = Holmes's within-subject log SD),
+clipped to ``TEMPO_RANGE``.
 Reaction time: each trial draws the subject's reaction to a loss of balance (the delay before it
 steps or gives up the rise; ``perturbed_trial`` module notes) log-normally around the median
 ``perturbed_trial.OutcomeRules.reaction_time`` (0.2 s) with sigma ``REACTION_SIGMA`` = 0.2, a
 trial-to-trial coefficient of variation of ~20 %, clipped to ``REACTION_RANGE``.
 
 Durations and accelerations come from the optimisation and are compared with Table 1 (N 1.25 s,
-MT 1.13 s, QS 2.23 s) rather than forced to it: forcing them stretched some subjects' motions so
-much that the fixed feet could not hold them.
+MT 1.13 s, QS 2.23 s) rather than forced to it.
 
 References
 ----------
@@ -49,12 +50,14 @@ from sts_monitor.core.vocabulary import STRATEGIES
 TABLE1_TRIAL_TIME: dict[str, tuple[float, float]] = {"N": (1.25, 0.23), "MT": (1.13, 0.21), "QS": (2.23, 0.89)}
 #: Table 1: perturbation onset mean and standard deviation [%STS as a fraction].
 TABLE1_PERT_ONSET: dict[str, tuple[float, float]] = {"N": (0.50, 0.10), "MT": (0.47, 0.11), "QS": (0.51, 0.17)}
+#: Norman-Gerum & McPhee's chairs [m] (the seat study); a session's stools are per subject (thighs horizontal).
 SEAT_HEIGHTS: tuple[float, ...] = (0.42, 0.46, 0.51)
-#: A subject's stool snaps to a listed height only when that is this close to thighs-horizontal [m].
-SEAT_SNAP = 0.05
-#: Log-normal sigma of the trial-to-trial tempo factor per strategy.
-TEMPO_SIGMA: dict[str, float] = {"N": 0.12, "MT": 0.15, "QS": 0.38}
-TEMPO_RANGE: tuple[float, float] = (0.8, 1.6)
+#: Log-normal sigma of the trial-to-trial tempo factor per strategy (Holmes trials.csv, within subjects).
+TEMPO_SIGMA: dict[str, float] = {"N": 0.100, "MT": 0.093, "QS": 0.253}
+TEMPO_RANGE: tuple[float, float] = (0.75, 1.8)
+#: Log-normal sigma of a subject's pace per strategy (Holmes trials.csv, log SD of the subject means).
+PACE_SIGMA: dict[str, float] = {"N": 0.147, "MT": 0.143, "QS": 0.304}
+PACE_RANGE: tuple[float, float] = (0.6, 1.8)
 REACTION_MEDIAN = 0.2  # [s], = perturbed_trial.OutcomeRules.reaction_time
 REACTION_SIGMA = 0.2
 REACTION_RANGE: tuple[float, float] = (0.12, 0.4)  # [s]
@@ -75,6 +78,12 @@ class SubjectSpec:
     strength: float  # strength factor (1 = typical)
     seat_height: float
     force_factor: float  # per-subject calibration of the pull levels (Holmes App. A)
+    age: float = 25.0  # [years]: strength by age (Holmes's subjects were 18-32)
+    pace: tuple[float, float, float] = (1.0, 1.0, 1.0)  # preferred relative duration per strategy (N, MT, QS)
+
+    def pace_of(self, strategy: str) -> float:
+        """The subject's pace for a strategy (1 = the cohort's median duration)."""
+        return float(self.pace[STRATEGIES.index(strategy)])
 
 
 @dataclass(frozen=True)
@@ -141,18 +150,45 @@ def draw_subjects(config: SessionConfig, thighs_horizontal: Callable[[str, float
         mass = round(bmi * height * height, 1)
         strength = float(np.clip(r.normal(1.0, 0.1), 0.75, 1.3))
         force_factor = float(np.clip(r.normal(1.0, 0.06), 0.85, 1.15))
-        if config.seat_height is not None:
-            seat = float(config.seat_height)
-        else:
-            # stool adjusted so the thighs are horizontal (Holmes §2.1.1): the nearest listed height when
-            # one is within SEAT_SNAP, else the adjustable stool at the subject's own height (a short
-            # subject on a 42 cm seat has unloaded feet and cannot rise with fixed feet)
-            target = 0.40 + 0.24 * (height - 1.70) if thighs_horizontal is None else thighs_horizontal(sex, height, mass)
-            seat = min(SEAT_HEIGHTS, key=lambda s: abs(s - target))
-            if abs(seat - target) > SEAT_SNAP:
-                seat = round(float(target), 2)
-        out.append(SubjectSpec(f"S{i + 1:02d}", sex, round(height, 3), mass, round(strength, 3), seat, round(force_factor, 3)))
+        seat = _seat_for(config, sex, height, mass, thighs_horizontal)
+        out.append(SubjectSpec(f"S{i + 1:02d}", sex, round(height, 3), mass, round(strength, 3), seat, round(force_factor, 3),
+                               pace=_draw_pace(r)))
     return out
+
+
+def _draw_pace(r: np.random.Generator) -> tuple[float, float, float]:
+    """A subject's pace per strategy, drawn after its other draws (so these do not move)."""
+    return tuple(round(float(np.clip(np.exp(r.normal(0.0, PACE_SIGMA[st])), *PACE_RANGE)), 4)
+                 for st in STRATEGIES)  # type: ignore[return-value]
+
+
+def _seat_for(config: SessionConfig, sex: str, height: float, mass: float,
+              thighs_horizontal: Callable[[str, float, float], float] | None) -> float:
+    """The stool of a subject: ``config.seat_height`` if set, else adjusted so the thighs are horizontal
+    (Holmes et al. 2020 §2.1.1), to the centimetre."""
+    if config.seat_height is not None:
+        return float(config.seat_height)
+    target = 0.40 + 0.24 * (height - 1.70) if thighs_horizontal is None else thighs_horizontal(sex, height, mass)
+    return round(float(target), 2)
+
+
+def measured_subjects(config: SessionConfig, measured: "list[tuple[str, str, float, float]]",
+                      thighs_horizontal: Callable[[str, float, float], float] | None = None) -> tuple[SubjectSpec, ...]:
+    """Subjects with measured (id, sex, stature, mass), e.g. Holmes et al.'s eleven (subjects.json).
+
+    Strength and pull-force factors are drawn from the session seed as for drawn subjects (their own
+    stream, so a measured cohort does not shift the draws of a drawn one); the stool as for drawn
+    subjects (:func:`draw_subjects`).
+    """
+    out = []
+    for i, (sid, sex, height, mass) in enumerate(measured):
+        r = _rng(config.seed, 3, i)
+        strength = float(np.clip(r.normal(1.0, 0.1), 0.75, 1.3))
+        force_factor = float(np.clip(r.normal(1.0, 0.06), 0.85, 1.15))
+        seat = _seat_for(config, sex, float(height), float(mass), thighs_horizontal)
+        out.append(SubjectSpec(str(sid), sex, round(float(height), 4), round(float(mass), 2), round(strength, 3), seat,
+                               round(force_factor, 3), pace=_draw_pace(r)))
+    return tuple(out)
 
 
 def plan_trials(config: SessionConfig, subject: SubjectSpec, subject_index: int) -> list[PlannedTrial]:

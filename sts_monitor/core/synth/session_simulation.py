@@ -22,24 +22,31 @@ from sts_monitor.core.synth import optimizer as so
 from sts_monitor.core.synth import three_link_model as tlm
 
 NominalProvider = Callable[[tlm.ThreeLinkBody, sp.SubjectSpec, str], mot.MotionPaths]
+#: ``(body, subject, strategy, foot_shift) -> MotionPaths`` of a foot-shift trial (raises StsMonitorError
+#: when the subject cannot rise with the feet there).
+ShiftedProvider = Callable[[tlm.ThreeLinkBody, sp.SubjectSpec, str, float], mot.MotionPaths]
+
+
+def subject_body(subject: sp.SubjectSpec) -> tlm.ThreeLinkBody:
+    """The three-link body of a simulated subject (sex, stature, mass, strength factor, age)."""
+    return tlm.make_body(subject.sex, subject.height, subject.mass, subject.strength, subject.age)
 
 
 def optimise_nominal(body: tlm.ThreeLinkBody, subject: sp.SubjectSpec, strategy: str, **kw: object) -> mot.MotionPaths:
     """Default provider: run :func:`sts_optimizer.optimize_sts` at the subject's seat height."""
+    kw.setdefault("weights", so.strategy_weights(strategy, subject.pace_of(strategy)))
     return so.optimize_sts(body, subject.seat_height, strategy, **kw).paths  # type: ignore[arg-type]
 
 
 def shifted_paths(body: tlm.ThreeLinkBody, paths: mot.MotionPaths, foot_shift: float) -> mot.MotionPaths:
-    """The nominal motion with the feet moved forward by ``foot_shift`` [m] (seated hip further back)."""
+    """The nominal motion re-posed for feet moved forward by ``foot_shift`` [m]: the seated hip further
+    back (its height re-solved), the same standing posture, hip paths mapped affinely between the two
+    (:func:`optimizer.warm_start` of the body from its own motion)."""
     if foot_shift == 0.0:
         return paths
-    values = [v.copy() for v in paths.values]
-    values[0][:2] = paths.postures.x_sit - foot_shift
-    post = mot.Postures(
-        paths.postures.x_sit - foot_shift, paths.postures.y_sit, paths.postures.stand_reach,
-        paths.postures.x_stand, paths.postures.hat_sit, paths.postures.hat_stand,
-    )
-    return mot.MotionPaths([t.copy() for t in paths.times], values, paths.seat_height, post, dict(paths.meta, foot_shift=foot_shift))
+    out = so.warm_start(paths, body, body, paths.seat_height, foot_shift)
+    out.meta = dict(paths.meta, foot_shift=foot_shift)
+    return out
 
 
 @dataclass
@@ -68,6 +75,9 @@ class SimulatedSession:
     nominal_durations: dict[str, float] = field(default_factory=dict)
     #: ``"S07_QS"`` -> why that subject's strategy has no nominal motion (its trials were skipped)
     skipped: dict[str, str] = field(default_factory=dict)
+    #: trial id -> why a foot-shift trial was left out (no feasible motion with the feet there; Holmes
+    #: et al. 2020 §2.1.3 left such foot positions out of their data set too)
+    excluded: dict[str, str] = field(default_factory=dict)
 
 
 def nominal_events(body: tlm.ThreeLinkBody, paths: mot.MotionPaths, dt: float = 0.005) -> mot.MotionEvents:
@@ -82,6 +92,7 @@ def simulate_session(
     progress: Callable[[str, int, int], None] | None = None,
     gains: pt.ControllerGains = pt.ControllerGains(),
     rules: pt.OutcomeRules = pt.OutcomeRules(),
+    shifted: ShiftedProvider | None = None,
 ) -> SimulatedSession:
     """Plan and simulate a session.
 
@@ -92,6 +103,10 @@ def simulate_session(
         ``(body, subject, strategy) -> MotionPaths``; defaults to :func:`optimise_nominal`.
     progress : callable, optional
         Called as ``progress(stage, done, total)``.
+    shifted : callable, optional
+        ``(body, subject, strategy, foot_shift) -> MotionPaths`` of foot-shift trials; default the
+        nominal motion re-posed for the feet (:func:`shifted_paths`). A foot position it refuses is
+        left out (``SimulatedSession.excluded``).
 
     Returns
     -------
@@ -105,7 +120,7 @@ def simulate_session(
     done = 0
     k = 0
     for si, (subject, trials) in enumerate(zip(subjects, plans)):
-        body = tlm.make_body(subject.sex, subject.height, subject.mass, subject.strength)
+        body = subject_body(subject)
         motions: dict[str, mot.MotionPaths] = {}
         for st in config.strategies:
             if progress:
@@ -122,8 +137,19 @@ def simulate_session(
         trials = [p for p in trials if p.strategy in motions]
         done += len(dropped)
         specs = []
+        kept = []
         for plan in trials:
-            paths = shifted_paths(body, motions[plan.strategy], plan.foot_shift)
+            if plan.foot_shift == 0.0:
+                paths = motions[plan.strategy]
+            elif shifted is None:
+                paths = shifted_paths(body, motions[plan.strategy], plan.foot_shift)
+            else:
+                try:
+                    paths = shifted(body, subject, plan.strategy, plan.foot_shift)
+                except StsMonitorError as exc:
+                    session.excluded[plan.trial_id] = str(exc)
+                    done += 1
+                    continue
             ev = nominal_events(body, paths)
             if not (0.3 < ev.duration < 4.5):
                 raise pt.TrialSimulationError(
@@ -134,6 +160,8 @@ def simulate_session(
                 onset = spec.true_onset + plan.pull_percent * spec.true_duration
                 spec.pull = cp.CablePull(round(onset, 6), plan.peak_force, plan.direction)
             specs.append(spec)
+            kept.append(plan)
+        trials = kept
         if progress:
             progress(f"simulating {subject.subject} ({len(specs)} trials)", done, total)
         results = pt.simulate_trials(body, specs, gains, rules) if specs else []

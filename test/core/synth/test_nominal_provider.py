@@ -62,7 +62,7 @@ def test_cache_key_names_version_strategy_and_degree() -> None:
 
 
 def test_an_optimised_motion_is_stored_and_reused(tmp_path: Path, fake_optimiser: list, monkeypatch) -> None:
-    monkeypatch.setattr(npv.so, "is_feasible", lambda body, paths: True)
+    monkeypatch.setattr(npv.so, "is_feasible", lambda body, paths, **kw: True)
     _, (s,) = _subjects(1)
     body = npv.body_of(s)
     first = npv.make_cached_provider(tmp_path, 7)(body, s, "N")
@@ -94,12 +94,12 @@ def test_a_failed_optimisation_names_subject_and_strategy(monkeypatch: pytest.Mo
 
 def test_session_prefetch_warm_starts_the_others_from_the_first_subject(tmp_path: Path, monkeypatch) -> None:
     monkeypatch.setattr(npv, "optimise_job", _fake_optimiser)  # forked pool workers inherit the patch
-    monkeypatch.setattr(npv.so, "is_feasible", lambda body, paths: True)
+    monkeypatch.setattr(npv.so, "is_feasible", lambda body, paths, **kw: True)
     cfg, subjects = _subjects(2)
     provider = npv.make_cached_provider(tmp_path, 7, cfg, workers=1)
     second = provider(npv.body_of(subjects[1]), subjects[1], "N")
     ref = subjects[0]
-    assert second.meta == {"warm": True, "template_body": [ref.sex, ref.height, ref.mass, ref.strength]}
+    assert second.meta == {"warm": True, "template_body": [ref.sex, ref.height, ref.mass, ref.strength, ref.age]}
     keys = sorted(json.loads(f.read_text())["key"] for f in tmp_path.glob("*.json"))
     base = npv.cache_key(ref, "N", 7)
     assert keys == sorted([base, npv.cache_key(subjects[1], "N", 7) + "|warm:" + base])

@@ -144,17 +144,14 @@ def test_an_infeasible_strategy_is_skipped_and_named_the_rest_simulated():
                             lambda b, s_, st: (_ for _ in ()).throw(StsMonitorError("infeasible")))
 
 
-def test_seat_snaps_to_a_listed_height_only_when_close():
+def test_stool_is_adjusted_to_thighs_horizontal():
+    # Holmes et al. 2020 §2.1.1: the stool height was adjusted so the subject's thighs were horizontal
     cfg = sp.SessionConfig(seed=2026, n_subjects=11)
     subjects = sp.draw_subjects(cfg, lambda sex, h, m: 0.40 + 0.5 * (h - 1.70))
     for s in subjects:
-        target = 0.40 + 0.5 * (s.height - 1.70)
-        nearest = min(sp.SEAT_HEIGHTS, key=lambda x: abs(x - target))
-        if abs(nearest - target) <= sp.SEAT_SNAP:
-            assert s.seat_height == nearest
-        else:
-            assert s.seat_height == round(target, 2)
-    assert any(s.seat_height not in sp.SEAT_HEIGHTS for s in subjects)
+        assert s.seat_height == round(0.40 + 0.5 * (s.height - 1.70), 2)
+    fixed = sp.draw_subjects(sp.SessionConfig(seed=2026, n_subjects=3, seat_height=0.46))
+    assert {s.seat_height for s in fixed} == {0.46}
 
 
 def test_a_trial_seed_redraws_the_trials_of_the_same_subjects():
