@@ -61,12 +61,13 @@ def test_the_live_foot_moves_after_a_forward_step() -> None:
     """A high forward pull makes the live subject step: its foot markers stay put until the step
     starts and have moved the 0.0762 m of Holmes's step rule a step_delay later. The motion is the
     quick initial one re-timed so the trunk leans first (feasible with the feet 8 cm back, as in
-    test/core/synth/test_outcomes.py)."""
+    test/core/synth/test_outcomes.py, with its strong subject: under Anderson et al.'s strength a
+    0.9-strength subject cannot track this hand-made motion and sits back before the pull acts)."""
     from types import SimpleNamespace
 
     from sts_monitor.ros.simulated_subject_node import SimulatedSubject
 
-    body = tlm.make_body("M", 1.85, 80.0, 0.9)
+    body = tlm.make_body("M", 1.85, 80.0, 2.0)
     seat = mot.thighs_horizontal_seat_height(body)
     quick = mot.initial_paths(body, seat, -0.08, 1.6)
     shape = ([0.05, 0.20, 0.30, 0.45, 0.60, 0.80, 1.0], [0.20, 0.30, 0.40, 0.50, 0.65, 0.80, 1.0],
