@@ -12,6 +12,9 @@ from typing import TYPE_CHECKING, Callable
 from sts_monitor.errors import CommandError
 from sts_monitor.core.vocabulary import STRATEGIES
 
+#: = core.synth.optimizer.MAX_DEGREE (not imported: the command module stays light)
+MAX_DEGREE = 14
+
 if TYPE_CHECKING:
     from sts_monitor.core.synth.session_plan import SessionConfig
 
@@ -46,10 +49,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--marker-noise", default=None,
                    help="LO,HI [m]: each trial's white marker noise drawn uniformly in this range "
                         "(default: 0.0015 m for every trial)")
-    p.add_argument("--max-degree", type=int, default=7, help="highest Bézier degree of the optimisation")
+    p.add_argument("--max-degree", type=int, default=MAX_DEGREE,
+                   help="safety cap on the Bézier degree (the optimisation stops when the cost has converged)")
     p.add_argument("--cache-dir", type=Path, default=Path.home() / ".cache" / "sts_monitor" / "nominal",
                    help="cache of optimised nominal motions")
-    p.add_argument("--summary", type=Path, default=None, help="write a JSON summary (counts, Table-1 statistics)")
+    p.add_argument("--summary", type=Path, default=None, help="write a JSON summary (counts, Table-1 statistics) and print the session's "
+                        "statistics beside Holmes et al. 2020's (issue 16)")
     p.add_argument("--figures", type=Path, default=None,
                    help="folder for session figures (outcomes per level, trial times, CoM accelerations)")
     p.add_argument("--seat-study", type=Path, default=None,
@@ -157,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
     if args.summary is not None:
         summary = dict(sim.summary(), bag=str(args.out), frame_rate_hz=args.frame_rate, marker_noise_m=args.marker_noise)
         args.summary.write_text(json.dumps(summary, indent=1, sort_keys=True))
+        print("\n".join(r.line() for r in sim.comparisons()))
     n = len(session.trials)
     fails = sum(t.result.outcome != "success" for t in session.trials)
     print(f"simulate: {n} trials ({fails} failures) -> {args.out}")

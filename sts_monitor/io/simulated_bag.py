@@ -13,8 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from sts_monitor.core.synth import optimizer as so
 from sts_monitor.core.synth import session_plan as sp
 from sts_monitor.core.synth import session_simulation as ss
+from sts_monitor.core.synth import session_statistics as sst
 from sts_monitor.core.synth.nominal_provider import make_cached_provider
 from sts_monitor.io.session_writer import write_session
 
@@ -35,11 +37,16 @@ class SimulatedBag:
         s = ss.summarize(self.session)
         s.update({"config": self.session.config.as_dict(), "trials": self.written["trials"],
                   "simulate_s": round(self.simulate_s, 2), "nominal_durations_s": self.session.nominal_durations,
-                  "skipped": self.session.skipped, "excluded": self.session.excluded})
+                  "skipped": self.session.skipped, "excluded": self.session.excluded,
+                  "published_comparison": sst.as_json(self.comparisons())})
         return s
 
+    def comparisons(self) -> list[sst.Comparison]:
+        """The session's statistics beside Holmes et al. 2020's (:mod:`session_statistics`, issue 16)."""
+        return sst.comparisons(self.session)
 
-def simulate_to_bag(config: sp.SessionConfig, out: Path, cache_dir: Path | None, max_degree: int = 7,
+
+def simulate_to_bag(config: sp.SessionConfig, out: Path, cache_dir: Path | None, max_degree: int = so.MAX_DEGREE,
                     frame_rate: float = 480.0, marker_noise: tuple[float, float] | None = None,
                     progress: Progress | None = None) -> SimulatedBag:
     """Simulate the session of ``config`` (nominal motions cached in ``cache_dir``) and write it to ``out``."""

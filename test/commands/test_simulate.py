@@ -17,3 +17,10 @@ def test_existing_output_is_refused(tmp_path, capsys):
 def test_out_is_required_without_seat_study(capsys):
     assert main(["simulate", "--quiet"]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_the_degree_cap_default_is_the_optimisers():
+    from sts_monitor.commands import simulate
+    from sts_monitor.core.synth import optimizer
+
+    assert simulate.MAX_DEGREE == optimizer.MAX_DEGREE

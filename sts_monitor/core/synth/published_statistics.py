@@ -64,6 +64,9 @@ FAILURE_DELAY_S: dict[str, dict[str, tuple[float, float, float]]] = {
     "QS": {"step": (0.58, 0.42, 1.12), "sit": (0.52, 0.40, 0.65)},
 }
 
+#: Appendix A / Fig. 12: average peak cable force per level as a fraction of body weight.
+PEAK_FORCE_BW: dict[str, float] = {"low": 0.22, "medium": 0.32, "high": 0.37}
+
 #: Holmes et al. 2020 §2.1.3: every foot-shift trial of the data set is a success.
 FOOT_SHIFT_FAILURES = 0
 

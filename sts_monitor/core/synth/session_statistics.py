@@ -12,6 +12,7 @@ and whether it is met:
 * failures (steps + sits) per pull level, all strategies (Table 3): within 5 points;
 * steps and sits per strategy and pull direction as a share of the pulls (trials.csv): within 10 points;
 * foot-shift failures: none (Holmes: every foot-shift trial succeeded);
+* peak cable force per level as a fraction of body weight (Appendix A: about 22 / 32 / 37 %) is reported;
 * pull onset (Table 1, %STS) and failure onset (trials.csv, s after the pull) are reported without a goal.
 """
 
@@ -27,6 +28,7 @@ from sts_monitor.core.synth import published_statistics as ps
 if TYPE_CHECKING:
     from sts_monitor.core.synth.session_simulation import SimulatedSession, SimulatedTrial
 
+G = 9.81
 MEAN_TOL = 0.05
 SD_TOL = 0.20
 ACC_TOL = 0.30
@@ -54,17 +56,45 @@ def _fmt(x: float) -> str:
     return "nan" if not np.isfinite(x) else f"{x:.3f}"
 
 
-def _level(t: "SimulatedTrial") -> str:
-    return t.plan.level or t.plan.condition
+@dataclass(frozen=True)
+class TrialRecord:
+    """What the statistics need of one simulated trial (from a session or from a bench's JSON records).
+
+    ``duration`` is the true trial time T [s]; ``acc_x_min``/``acc_x_max`` the extreme horizontal CoM
+    accelerations between onset and standing [m/s^2] (nan when the window is too short);
+    ``events`` the trial's event stamps [s] (``perturbation_onset``, ``step``, ``sit``, ...);
+    ``body_weight`` [N].
+    """
+
+    subject: str
+    strategy: str
+    condition: str
+    level: str
+    direction: str
+    outcome: str
+    duration: float
+    acc_x_min: float
+    acc_x_max: float
+    pull_percent: float
+    peak_force: float
+    body_weight: float
+    events: dict[str, float]
+
+    @property
+    def group(self) -> str:
+        """The pull level of a cable pull, else the condition (nominal, foot_shift)."""
+        return self.level or self.condition
 
 
-def _acc_range(t: "SimulatedTrial") -> tuple[float, float] | None:
+def record_of(t: "SimulatedTrial") -> TrialRecord:
+    """The record of a simulated trial."""
     r = t.result
     on, dur = r.spec.true_onset, r.spec.true_duration
     m = (r.t >= on) & (r.t <= on + dur)
-    if m.sum() < 3:
-        return None
-    return float(r.com_acc[m, 0].min()), float(r.com_acc[m, 0].max())
+    lo, hi = (float(r.com_acc[m, 0].min()), float(r.com_acc[m, 0].max())) if m.sum() >= 3 else (np.nan, np.nan)
+    return TrialRecord(t.subject.subject, t.plan.strategy, t.plan.condition, t.plan.level, t.plan.direction,
+                       r.outcome, float(dur), lo, hi, float(t.plan.pull_percent), float(t.plan.peak_force),
+                       float(t.subject.mass * G), {k: float(v) for k, v in r.events.items()})
 
 
 def _close(ours: float, ref: float, tol: float) -> bool:
@@ -73,22 +103,29 @@ def _close(ours: float, ref: float, tol: float) -> bool:
 
 def comparisons(session: "SimulatedSession") -> list[Comparison]:
     """Every statistic of the module docstring for a simulated session."""
+    return record_comparisons([record_of(t) for t in session.trials], session.config.strategies)
+
+
+def _mean_sd(x: list[float]) -> tuple[float, float]:
+    a = np.asarray(x, dtype=float)
+    return (float(a.mean()), float(a.std())) if a.size else (float("nan"), float("nan"))
+
+
+def record_comparisons(trials: list[TrialRecord], strategies: tuple[str, ...]) -> list[Comparison]:
+    """Every statistic of the module docstring for a list of trial records."""
     rows: list[Comparison] = []
-    trials = session.trials
     acc: dict[str, tuple[float, float]] = {}
-    for st in session.config.strategies:
-        sel = [t for t in trials if t.plan.strategy == st]
-        ok = [t for t in sel if t.result.outcome == "success"]
+    for st in strategies:
+        sel = [t for t in trials if t.strategy == st]
+        ok = [t for t in sel if t.outcome == "success"]
         ref = ps.TABLE1[st]
         for label, group in (("all", sel), ("successful", ok)):
-            d = np.array([t.result.spec.true_duration for t in group])
-            mean = float(d.mean()) if d.size else float("nan")
-            sd = float(d.std()) if d.size else float("nan")
+            mean, sd = _mean_sd([t.duration for t in group])
             rows.append(Comparison(f"{st} trial time mean, {label} [s]", mean, ref.trial_time_s[0],
                                    f"within {MEAN_TOL:.0%}", _close(mean, ref.trial_time_s[0], MEAN_TOL), len(group)))
             rows.append(Comparison(f"{st} trial time SD, {label} [s]", sd, ref.trial_time_s[1],
                                    f"within {SD_TOL:.0%}", _close(sd, ref.trial_time_s[1], SD_TOL), len(group)))
-        ranges = [r for r in (_acc_range(t) for t in ok) if r is not None]
+        ranges = [(t.acc_x_min, t.acc_x_max) for t in ok if np.isfinite(t.acc_x_min)]
         amin = float(np.mean([r[0] for r in ranges])) if ranges else float("nan")
         amax = float(np.mean([r[1] for r in ranges])) if ranges else float("nan")
         acc[st] = (amin, amax)
@@ -97,21 +134,21 @@ def comparisons(session: "SimulatedSession") -> list[Comparison]:
                                _close(amin, pub[0], ACC_TOL), len(ranges)))
         rows.append(Comparison(f"{st} max a_x of successes [m/s^2]", amax, pub[1], f"within {ACC_TOL:.0%}",
                                _close(amax, pub[1], ACC_TOL), len(ranges)))
-        pulls = [t for t in sel if t.plan.condition == "cable_pull"]
-        pct = [t.plan.pull_percent for t in pulls]
+        pulls = [t for t in sel if t.condition == "cable_pull"]
+        pct = [t.pull_percent for t in pulls]
         rows.append(Comparison(f"{st} pull onset [%STS/100]", float(np.mean(pct)) if pct else float("nan"),
                                ref.pert_onset[0], "reported", None, len(pct)))
         for direction in ps.DIRECTIONS:
-            dp = [t for t in pulls if t.plan.direction == direction]
+            dp = [t for t in pulls if t.direction == direction]
             n_ref, s_ref, t_ref = ps.TRIALS_BY_DIRECTION[st][direction]
             for kind, k_ref in (("step", s_ref), ("sit", t_ref)):
-                share = sum(t.result.outcome == kind for t in dp) / len(dp) if dp else float("nan")
+                share = sum(t.outcome == kind for t in dp) / len(dp) if dp else float("nan")
                 rows.append(Comparison(f"{st} {direction} pulls: {kind}s [share]", share, k_ref / n_ref,
                                        f"within {DIRECTION_TOL:.0%} points",
                                        bool(np.isfinite(share) and abs(share - k_ref / n_ref) <= DIRECTION_TOL), len(dp)))
         for kind in ("step", "sit"):
-            dl = [t.result.events[kind] - t.result.spec.pull.onset for t in pulls
-                  if t.result.outcome == kind and t.result.spec.pull is not None]
+            dl = [t.events[kind] - t.events["perturbation_onset"] for t in pulls
+                  if t.outcome == kind and "perturbation_onset" in t.events]
             rows.append(Comparison(f"{st} pull -> {kind} median [s]", float(np.median(dl)) if dl else float("nan"),
                                    ps.FAILURE_DELAY_S[st][kind][0], "reported", None, len(dl)))
     order = [s for s in ("MT", "N", "QS") if s in acc]
@@ -121,21 +158,24 @@ def comparisons(session: "SimulatedSession") -> list[Comparison]:
         held = bool(all(a > b for a, b in zip(maxs, maxs[1:])) and all(a < b for a, b in zip(mins, mins[1:])))
         rows.append(Comparison("a_x order MT > N > QS (max and |min|)", float(held), 1.0, "holds", held, len(order)))
     for lv in ps.LEVELS:
-        sel = [t for t in trials if _level(t) == lv]
+        sel = [t for t in trials if t.group == lv]
         if not sel:
             continue
-        share = sum(t.result.outcome != "success" for t in sel) / len(sel)
+        share = sum(t.outcome != "success" for t in sel) / len(sel)
         n_ref, f_ref = ps.TABLE3_PULLS[lv]
         rows.append(Comparison(f"{lv} pulls: failures [share]", share, f_ref / n_ref, f"within {LEVEL_TOL:.0%} points",
                                abs(share - f_ref / n_ref) <= LEVEL_TOL, len(sel)))
-    shift = [t for t in trials if t.plan.condition == "foot_shift"]
+        force = float(np.mean([t.peak_force / t.body_weight for t in sel]))
+        rows.append(Comparison(f"{lv} pulls: peak force [body weight]", force, ps.PEAK_FORCE_BW[lv], "reported",
+                               None, len(sel)))
+    shift = [t for t in trials if t.condition == "foot_shift"]
     if shift:
-        nf = sum(t.result.outcome != "success" for t in shift)
+        nf = sum(t.outcome != "success" for t in shift)
         rows.append(Comparison("foot-shift failures [count]", float(nf), float(ps.FOOT_SHIFT_FAILURES), "none",
                                nf == ps.FOOT_SHIFT_FAILURES, len(shift)))
-    nominal = [t for t in trials if t.plan.condition == "nominal"]
+    nominal = [t for t in trials if t.condition == "nominal"]
     if nominal:
-        nf = sum(t.result.outcome != "success" for t in nominal)
+        nf = sum(t.outcome != "success" for t in nominal)
         rows.append(Comparison("nominal failures [count]", float(nf), 0.0, "none", nf == 0, len(nominal)))
     return rows
 

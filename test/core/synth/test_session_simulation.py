@@ -200,3 +200,18 @@ def test_the_trial_seed_draws_the_marker_noise_of_the_bag(tmp_path):
     assert np.allclose(np.diff(t) * 1e-9, 1 / 120.0, atol=1e-6)
     with pytest.raises(ValueError, match="divide"):
         write_session(s, tmp_path / "bad", frame_rate=100.0)
+
+
+def test_the_summary_compares_a_session_with_holmes():
+    """The rows ``sts-monitor simulate --summary`` prints: each statistic beside Holmes's value."""
+    from sts_monitor.core.synth import session_statistics as sst
+
+    session = ss.simulate_session(small_config(), fast_nominal)
+    rows = {r.name: r for r in sst.comparisons(session)}
+    n_trials = len(session.trials)
+    assert rows["N trial time mean, all [s]"].n == n_trials
+    assert rows["N trial time mean, all [s]"].published == 1.25
+    high = rows["high pulls: failures [share]"]
+    assert high.n == 2 and high.ours in (0.0, 0.5, 1.0)
+    assert rows["foot-shift failures [count]"].n == 1
+    assert all(r.line().split()[0] in ("ok", "MISS") or r.met is None for r in rows.values())
