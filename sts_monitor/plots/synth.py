@@ -1,4 +1,5 @@
-"""Figures of the synthesiser: seat-height study (joint angles over %STS) and session statistics.
+"""Figures of the synthesiser: seat-height study (joint angles over %STS), session statistics, and a
+session beside Holmes et al. 2020 (CoM paths, trial times, failures).
 
 The seat study's numbers are :mod:`sts_monitor.core.synth.seat_study`.
 
@@ -17,9 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from sts_monitor.core.synth import motion as mot
+from sts_monitor.core.synth import published_statistics as ps
 from sts_monitor.core.synth import three_link_model as tlm
 from sts_monitor.core.synth.optimizer import OptimalMotion
 from sts_monitor.core.synth.session_simulation import SimulatedSession
+from sts_monitor.core.synth.session_statistics import Comparison
 
 
 def _plt():
@@ -105,6 +108,81 @@ def plot_session(session: SimulatedSession, out: Path | str) -> None:
         ax.set_title(title)
         ax.grid(alpha=0.3)
     axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def plot_fidelity(rows: dict[str, list[Comparison]], holmes_paths: dict[str, np.ndarray],
+                  synth_paths: dict[str, dict[str, np.ndarray]], out: Path | str) -> None:
+    """Synthesised sessions beside Holmes et al. 2020 (bench/synth_fidelity.py, issue 16).
+
+    Top row, per strategy: the nominal CoM path in the sagittal plane (origin at the ball of the foot;
+    Holmes's per-subject average nominal trajectories in grey, their mean in black, each arm's cohort
+    mean). Bottom row: trial time mean +- SD per strategy (Table 1), failures per pull level (Table 3),
+    steps and sits per strategy and pull direction (trials.csv). ``rows`` maps an arm name to its
+    :func:`session_statistics.record_comparisons`; paths are (subjects, knots, 2) [r_x, r_y] [m].
+    """
+    plt = _plt()
+    strategies = list(ps.TABLE1)
+    colours = {"baseline": "tab:blue", "current": "tab:orange"}
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
+    for ax, st in zip(axes[0], strategies):
+        for p in holmes_paths.get(st, []):
+            ax.plot(p[:, 0], p[:, 1], color="0.75", lw=0.8)
+        if st in holmes_paths:
+            m = holmes_paths[st].mean(axis=0)
+            ax.plot(m[:, 0], m[:, 1], color="k", lw=2.2, label="Holmes 2020 (mean of 11)")
+        for arm, paths in synth_paths.items():
+            if st in paths:
+                m = paths[st].mean(axis=0)
+                ax.plot(m[:, 0], m[:, 1], color=colours.get(arm, "tab:green"), lw=2.0,
+                        ls="--" if arm == "baseline" else "-", label=f"{arm} (mean of {len(paths[st])})")
+        ax.set_title(f"{st}: nominal CoM path")
+        ax.set_xlabel("r_x from the ball of the foot [m]")
+        ax.set_ylabel("r_y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    vals = {a: {r.name: r for r in rs} for a, rs in rows.items()}
+    arms = list(rows)
+    w = 0.8 / (len(arms) + 1)
+    ax = axes[1][0]
+    x = np.arange(len(strategies))
+    ax.bar(x, [ps.TABLE1[s].trial_time_s[0] for s in strategies], w, yerr=[ps.TABLE1[s].trial_time_s[1] for s in strategies],
+           color="k", alpha=0.7, capsize=3, label="Holmes Table 1")
+    for i, a in enumerate(arms, 1):
+        mean = [vals[a].get(f"{s} trial time mean, all [s]") for s in strategies]
+        sd = [vals[a].get(f"{s} trial time SD, all [s]") for s in strategies]
+        ax.bar(x + i * w, [m.ours if m else np.nan for m in mean], w, yerr=[d.ours if d else np.nan for d in sd],
+               color=colours.get(a, "tab:green"), capsize=3, label=a)
+    ax.set_xticks(x + w * len(arms) / 2, strategies)
+    ax.set_ylabel("trial time T [s] (mean ± SD)")
+    ax.legend(fontsize=8)
+    ax = axes[1][1]
+    levels = list(ps.LEVELS)
+    x = np.arange(len(levels))
+    ax.bar(x, [f / n for n, f in (ps.TABLE3_PULLS[lv] for lv in levels)], w, color="k", alpha=0.7, label="Holmes Table 3")
+    for i, a in enumerate(arms, 1):
+        r = [vals[a].get(f"{lv} pulls: failures [share]") for lv in levels]
+        ax.bar(x + i * w, [v.ours if v else np.nan for v in r], w, color=colours.get(a, "tab:green"), label=a)
+    ax.set_xticks(x + w * len(arms) / 2, levels)
+    ax.set_ylabel("failed pulls (steps + sits), all strategies")
+    ax.legend(fontsize=8)
+    ax = axes[1][2]
+    cats = [(s, d) for s in strategies for d in ps.DIRECTIONS]
+    x = np.arange(len(cats))
+    ref = ps.direction_rates()
+    for j, (kind, hatch) in enumerate((("step", ""), ("sit", "//"))):
+        ax.scatter(x + 0.4 * j, [ref[s][d][kind] for s, d in cats], marker="*" if kind == "step" else "x", s=90,
+                   c="k", zorder=3, label=f"Holmes {kind}s")
+        for i, a in enumerate(arms):
+            r = [vals[a].get(f"{s} {d} pulls: {kind}s [share]") for s, d in cats]
+            ax.bar(x + 0.4 * j + (i - 0.5) * 0.18, [v.ours if v else np.nan for v in r], 0.18, hatch=hatch,
+                   color=colours.get(a, "tab:green"), alpha=0.8, label=f"{a} {kind}s")
+    ax.set_xticks(x + 0.2, [f"{s}\n{d[:3]}" for s, d in cats])
+    ax.set_ylabel("share of the pulls (left: steps, right: sits)")
+    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
