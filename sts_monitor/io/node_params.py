@@ -117,8 +117,9 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
 
 COM_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "rate_hz": (480.0, "nominal marker frame rate [Hz]", 1.0, 5000.0),
-    "window_s": (0.24, "Savitzky-Golay window [s]", 0.005, 2.0),
+    "window_s": (0.24, "window of the causal local polynomial (Savitzky-Golay) fit [s]", 0.005, 2.0),
     "lag_s": (0.12, "evaluation lag of the causal fit: the stated lag of ComState.filter_lag [s]", 0.0, 1.0),
+    "order": (2, "degree of the causal local polynomial fit (2: the quadratic of before issue 18)", 2, 6),
     "max_gap_s": (0.1, "longest occlusion or frame gap that is bridged [s]", 0.0, 5.0),
     "restart_jump_s": (1.0, "a stamp this far back restarts the filter [s]", 0.0, 1e6),
     "sex": ("M", "de Leva table of the subject: M | F (the profile's, when a profile is given)", None, None),
@@ -228,4 +229,4 @@ def com_estimator(p: dict[str, Any], sex: str | None = None) -> OnlineComEstimat
     """The :class:`OnlineComEstimator` of com_estimator parameter values (``sex`` overrides ``p['sex']``)."""
     model = SegmentModel.for_subject(sex or p["sex"], p["segment_model"], p["segment_table"])
     return OnlineComEstimator(model, float(p["rate_hz"]), float(p["window_s"]), float(p["lag_s"]),
-                              float(p["max_gap_s"]), float(p["restart_jump_s"]))
+                              float(p["max_gap_s"]), float(p["restart_jump_s"]), int(p["order"]))

@@ -5,17 +5,19 @@ default Holmes et al. 2020 §2.1.2's three segments with de Leva's fractions): e
 on the line between two markers at a fixed fraction, the body CoM is their mass-weighted mean, so
 the CoM is one fixed linear combination of the marker positions (:class:`SegmentModel`).
 
-Derivatives. A local quadratic least-squares fit over the last ``window`` samples (a causal
-Savitzky–Golay filter), evaluated ``lag`` samples behind the newest one. Any quadratic in time is
-reproduced exactly at the evaluation point, so the estimate is the state of ``lag / rate`` seconds
-ago with no further distortion at low frequency: that is the *stated lag* (``filter_lag`` of
-``ComState``). Note that the fitted second derivative is the same anywhere in the window: for a
-signal with jerk it is the acceleration at the window centre. The defaults therefore evaluate at
-the centre (0.24 s window, 0.12 s lag): position, velocity and acceleration are then all exact up
-to cubics and share one lag. A shorter window cuts the lag but not the noise: with 1-2 mm marker
-noise a 0.1 s window gives an acceleration noise of about 0.5 m/s², more than the onset threshold
-(20 % of a ~1 m/s² peak). The paper's offline pipeline used a zero-phase 2 Hz Butterworth, which a
-live monitor cannot.
+Derivatives. A local polynomial least-squares fit of degree ``order`` over the last ``window``
+samples (a causal Savitzky–Golay filter), evaluated ``lag`` samples behind the newest one. Any
+polynomial of that degree is reproduced exactly at the evaluation point, so the estimate is the
+state of ``lag / rate`` seconds ago with no further distortion at low frequency: that is the
+*stated lag* (``filter_lag`` of ``ComState``). The low-lag option of issue 18 (``order: 4``) is a
+quartic over 0.25 s evaluated 30 ms back: against the true CoM of simulated trials with 1.5 mm marker noise at
+480 Hz its velocity error is 0.007 m/s RMS (0.018 m/s p99), against 0.015 (0.080) m/s for the
+centred quadratic over 0.24 s of the default (0.12 s lag; its window smears the fast changes of a
+cable pull), and a constant-gain Kalman filter at lag 0 reaches only 0.019 (0.069) m/s
+(``bench/estimator_lag.py``). The price of the short lag is the acceleration: its noise is several
+m/s², so whatever thresholds the acceleration (the onset of a rise) smooths the stream again
+(:mod:`sts_monitor.core.live.segmentation_stream`). The paper's offline pipeline used a zero-phase
+2 Hz Butterworth, which a live monitor cannot.
 
 Gaps. A frame whose required markers are occluded is bridged for up to ``max_gap`` seconds by
 holding each hidden marker's last offset from its proximal neighbour (the ankle is held still);
@@ -121,17 +123,19 @@ class SegmentModel:
         return out
 
 
-def savgol_endpoint_weights(window: int, lag: int, dt: float) -> FloatArray:
-    """FIR weights of a causal quadratic least-squares fit, evaluated ``lag`` samples back.
+def savgol_endpoint_weights(window: int, lag: int, dt: float, order: int = 2) -> FloatArray:
+    """FIR weights of a causal polynomial least-squares fit, evaluated ``lag`` samples back.
 
     Parameters
     ----------
     window : int
-        Number of samples in the fit (>= 3).
+        Number of samples in the fit (> ``order``).
     lag : int
         Evaluation point in samples behind the newest sample (0 <= lag < window).
     dt : float
         Sample period [s].
+    order : int
+        Degree of the local polynomial (2..6).
 
     Returns
     -------
@@ -139,11 +143,14 @@ def savgol_endpoint_weights(window: int, lag: int, dt: float) -> FloatArray:
         Rows give position, velocity and acceleration at the evaluation point when applied to the
         samples oldest first.
     """
-    if window < 3 or not 0 <= lag < window:
-        raise OnlineComError(f"Savitzky-Golay window={window} must be >= 3 and lag={lag} in [0, window)")
+    if not 2 <= order <= 6:
+        raise OnlineComError(f"Savitzky-Golay order={order} must be in 2..6")
+    if window <= order or not 0 <= lag < window:
+        raise OnlineComError(f"Savitzky-Golay window={window} must exceed the order {order} and lag={lag} "
+                             "lie in [0, window)")
     t = (np.arange(window) - (window - 1) + lag) * dt
-    vander = np.stack([np.ones_like(t), t, t * t], axis=1)
-    coef = np.linalg.pinv(vander)  # (3, window)
+    vander = np.stack([t ** k for k in range(order + 1)], axis=1)
+    coef = np.linalg.pinv(vander)[:3].copy()  # value, slope, half the curvature at the evaluation point
     coef[2] *= 2.0
     return coef
 
@@ -172,6 +179,9 @@ class OnlineComEstimator:
         Nominal frame rate.
     window_s, lag_s : float
         Savitzky–Golay window length and evaluation lag [s] (see module docstring).
+    order : int
+        Degree of the local polynomial (2..6); the defaults (here and in the node) are the centred
+        quadratic; issue 18's low-lag option is order 4, window 0.25 s, lag 0.03 s.
     max_gap_s : float
         Longest occlusion or frame gap that is bridged [s].
     restart_jump_s : float
@@ -180,24 +190,25 @@ class OnlineComEstimator:
     """
 
     def __init__(self, model: SegmentModel | None, rate_hz: float = 480.0, window_s: float = 0.24,
-                 lag_s: float = 0.12, max_gap_s: float = 0.1, restart_jump_s: float = 1.0) -> None:
+                 lag_s: float = 0.12, max_gap_s: float = 0.1, restart_jump_s: float = 1.0, order: int = 2) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise OnlineComError(f"rate_hz={rate_hz!r} must be positive")
         self.model = model
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
-        self.window = max(3, int(round(window_s * rate_hz)))
+        self.order = int(order)
+        self.window = max(3, self.order + 1, int(round(window_s * rate_hz)))
         self.lag_samples = int(round(lag_s * rate_hz))
-        if not 0 <= self.lag_samples < self.window:
-            raise OnlineComError(f"lag_s={lag_s} must be in [0, window_s={window_s})")
         self.lag = self.lag_samples * self.dt
         self.max_gap_s = float(max_gap_s)
         self.restart_jump_ns = int(restart_jump_s * 1e9)
-        self._weights = savgol_endpoint_weights(self.window, self.lag_samples, self.dt)
+        if not 0 <= self.lag_samples < self.window:
+            raise OnlineComError(f"lag_s={lag_s} must be in [0, window_s={window_s})")
+        self._weights = savgol_endpoint_weights(self.window, self.lag_samples, self.dt, self.order)
         # bridging order: proximal markers first, so a hidden marker can follow its neighbour
-        order = ["ankle", "knee", "hip", "shoulder", "head", "toe", "heel"]
+        chain = ["ankle", "knee", "hip", "shoulder", "head", "toe", "heel"]
         names = list(model.markers) if model is not None else []
-        self._chain = [n for n in order if n in names] + [n for n in names if n not in order]
+        self._chain = [n for n in chain if n in names] + [n for n in names if n not in chain]
         self._wt = np.ascontiguousarray(self._weights.T)  # (window, 3)
         self.reset()
 
