@@ -12,7 +12,11 @@
     perturbation_threshold: 10.0  # cable force above its running baseline that marks a pull [N]
     max_invalid_s: 0.5        # longer invalid runs abandon the trial [s]
     restart_jump_s: 1.0       # a stamp this far back restarts the stream [s]
+    online_calibration: false # judge with the profile's per-set basin dilation (fit --online) when it has one
+    origin_from_toe: false    # basin origin x = this trial's seated toe marker (Holmes 2020 §2.2.1)
     segmentation:
+      lag: 0.12               # onset, T_hat and events run on a copy of /sts/com smoothed to this total
+                              # lag (acceleration thresholds); the basin judges the newest state [s]
       match_signal: "auto"    # T_hat matching: auto (v_x; QS v_y) | acc_x (Appendix B) | vel_x | vel_y
       align_at_peak: true     # re-align at the matched signal's peak once it has passed
       min_prefix_s: 0.15      # T_hat = T_nom until the prefix after onset is this long [s]

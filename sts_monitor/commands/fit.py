@@ -45,6 +45,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--max-order", type=float, default=200.0,
                    help="zonotope order bound of the basins (4*order generators; CORA run: 200)")
     p.add_argument("--no-maps", action="store_true", help="skip the Pai-Patton maps")
+    p.add_argument("--online", action="store_true",
+                   help="replay the calibration trials through the live monitor and store its online calibration "
+                        "in the profile (per-set basin dilation, the height above which a backward exit is a step); "
+                        "used when balance_monitor's online_calibration is true")
+    p.add_argument("--params", type=Path, default=None,
+                   help="balance_monitor parameter YAML of the online replay (default config/balance_monitor.yaml)")
+    p.add_argument("--com-params", type=Path, default=None,
+                   help="com_estimator parameter YAML of the online replay (default config/com_estimator.yaml)")
     p.set_defaults(func=run)
 
 
@@ -77,6 +85,7 @@ class SessionData:
     n_trials: int = 0
     read_s: float = 0.0
     prepare_s: float = 0.0
+    inputs: dict[str, list[Any]] = field(default_factory=dict)  # subject -> TrialInputs (the online replay)
 
 
 def _subject_file(path: Path | None) -> dict[str, dict[str, Any]]:
@@ -178,6 +187,7 @@ def load_session(args: argparse.Namespace) -> SessionData:
             data.skipped.append(f"{issue}; trial skipped")
             continue
         per_subject.setdefault(ti.subject, []).append(ti)
+    data.inputs = per_subject
     tasks = []
     for sub, inputs in sorted(per_subject.items()):
         p = params.get(sub, {})
@@ -413,6 +423,26 @@ def _fit_subject(args: tuple[str, dict[str, Any], dict[str, Any], tuple[str, ...
     return subject, prof, problems
 
 
+def _online(prof: Any, data: SessionData, groups: dict[str, Any], args: argparse.Namespace) -> Any:
+    """The profile with its online calibration: the calibration trials replayed through the live
+    monitor (:func:`sts_monitor.core.calibration.online_replay.calibrate_online`)."""
+    from sts_monitor.core.calibration.online_replay import calibrate_online
+    from sts_monitor.io.node_params import com_estimator, load_params, monitor_config
+
+    params, com_params = load_params(args.params, args.com_params)
+    outcomes = {}
+    for g in groups.values():
+        for t in g.trials:
+            fail = t.step_time if t.outcome == "step" else t.sit_time if t.outcome == "sit" else None
+            outcomes[t.trial_id] = (t.outcome, None if fail is None or not np.isfinite(fail) else float(fail))
+    t0 = time.perf_counter()
+    out, replayed = calibrate_online(prof, data.inputs.get(prof.subject, []), outcomes,
+                                     lambda: com_estimator(com_params, prof.sex), monitor_config(params))
+    data.notes.append(f"subject {prof.subject}: online calibration from {len(replayed)} trials replayed through the "
+                      f"live monitor in {time.perf_counter() - t0:.1f} s")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Fit and write the profiles; print what was skipped."""
     import datetime
@@ -468,6 +498,8 @@ def run(args: argparse.Namespace) -> int:
     for sub, prof, problems in sorted(results, key=lambda r: r[0]):
         data.skipped.extend(problems)
         if prof.strategies:
+            if args.online:
+                prof = _online(prof, data, by_subject[sub], args)
             written.append(save_profile(prof, out / f"{sub}.npz"))
         else:
             data.skipped.append(f"subject {sub}: no strategy could be fitted; no profile written")

@@ -39,6 +39,7 @@ from typing import TypeAlias
 
 from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.stability_basin import StabilityBasin
+from sts_monitor.core.live.online_calibration import OnlineCalibration
 from sts_monitor.core.segmentation.offline import Template
 
 #: Pai–Patton map models (Pena Cabra & Watanabe 2013): constant and θ-dependent pendulum length.
@@ -91,12 +92,16 @@ class StrategyProfile:
         the 0:0.005:1 grid (set k covers ``[times[k], times[k+1]]``).
     n_trials : int
         Number of successful trials the basins were fitted from.
+    online : OnlineCalibration or None
+        What the replay of the calibration session through the live monitor adds (issue 18: the
+        per-set dilation that keeps the online states of the successes inside); None in older files.
     """
 
     strategy: str
     template: Template
     basins: Mapping[str, StabilityBasin] = field(default_factory=dict)
     n_trials: int = 0
+    online: OnlineCalibration | None = None
 
     @property
     def T_nom(self) -> float:

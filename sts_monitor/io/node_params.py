@@ -81,6 +81,11 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "restart_jump_s": (1.0, "a stamp this far back restarts the stream (bag restarted) [s]", 0.0, 1e6),
     "segmentation.match_signal": ("auto", "T_hat template matching on: auto (v_x; QS v_y) | acc_x | vel_x | vel_y",
                                   None, None),
+    "online_calibration": (False, "judge with the profile's online calibration (per-set basin dilation from the "
+                           "calibration replay) when it has one", None, None),
+    "origin_from_toe": (False, "basin origin x = the trial's own seated toe marker (else the profile's)", None, None),
+    "segmentation.lag": (0.12, "the segmentation runs on a copy of the CoM stream smoothed to this total lag "
+                         "(the judged state keeps the estimator's) [s]", 0.0, 1.0),
     "segmentation.align_at_peak": (_S.align_at_peak, "re-align the candidates at the matched signal's peak once "
                                    "it has passed (Appendix B step 3c)", None, None),
     "segmentation.min_prefix_s": (_S.min_prefix_s, "T_hat = T_nom until the prefix is this long [s]", 0.0, 5.0),
@@ -207,7 +212,8 @@ def monitor_config(p: dict[str, Any]) -> MonitorConfig:
         controller=p["controller"], map_model=p["map_model"], frame_id=p["frame_id"],
         side_delay_s=float(p["side_delay_s"]), pert_threshold_n=float(p["perturbation_threshold"]),
         max_invalid_s=float(p["max_invalid_s"]), restart_jump_s=float(p["restart_jump_s"]),
-        match_signal=str(p["segmentation.match_signal"]),
+        match_signal=str(p["segmentation.match_signal"]), segmentation_lag_s=float(p["segmentation.lag"]),
+        online_calibration=bool(p["online_calibration"]), origin_from_toe=bool(p["origin_from_toe"]),
         segmenter=SegmenterParams(min_prefix_s=float(p["segmentation.min_prefix_s"]),
                                   onset_s=float(p["segmentation.onset_s"]),
                                   align_at_peak=bool(p["segmentation.align_at_peak"]),

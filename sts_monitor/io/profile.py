@@ -10,6 +10,8 @@ Layout of the ``.npz`` (all arrays float64 unless said; ``S`` steps, ``P`` gener
     strategies/<ST>/basins/<CTRL>/times        (S+1,)  %STS knots bounding the sets
     strategies/<ST>/basins/<CTRL>/centers      (S, 4)  zonotope centres, state [r_x, T v_x, r_y, T v_y]
     strategies/<ST>/basins/<CTRL>/generators   (S, 4, P) zero-padded generators
+    strategies/<ST>/online/dilation            (S,)    optional: per-set dilation of the online judgement
+                                               (>= 1; core.live.online_calibration), metadata "online"
     maps/<MODEL>/<KEY>                         any array of BalanceMap.to_arrays() (MODEL: simple, inertia_variable);
                                                NaN allowed here (no boundary crossing), inf never
 
@@ -57,6 +59,7 @@ from numpy.typing import NDArray
 
 from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.stability_basin import StabilityBasin
+from sts_monitor.core.live.online_calibration import OnlineCalibration
 from sts_monitor.core.profile import (
     FOOT_KEYS,
     FootGeometry,
@@ -157,8 +160,20 @@ def _strategy_arrays(name: str, sp: StrategyProfile, path: Path,
         t, c, g = _check_basin(bp, path, b.times, b.centers, b.generators, b.kind)
         arrays[bp + "times"], arrays[bp + "centers"], arrays[bp + "generators"] = t, c, g
         bmeta[ctrl] = {"kind": b.kind, "controller": ctrl}
-    return {"T_nom": float(tpl.T_nom), "peak_ax": float(tpl.peak_ax), "onset_fraction": float(tpl.onset_fraction),
-            "n_trials": int(sp.n_trials), "basins": bmeta}
+    meta: dict[str, JsonValue] = {"T_nom": float(tpl.T_nom), "peak_ax": float(tpl.peak_ax),
+                                  "onset_fraction": float(tpl.onset_fraction), "n_trials": int(sp.n_trials),
+                                  "basins": bmeta}
+    if sp.online is not None:
+        oc = sp.online
+        if oc.controller not in sp.basins:
+            raise ProfileError(f"{path}: strategy {name}: the online calibration is for the {oc.controller!r} basin, "
+                               f"which the strategy does not have")
+        bad = oc.problems(sp.basins[oc.controller].n_sets)
+        if bad:
+            raise ProfileError(f"{path}: strategy {name}: online calibration: {bad[0]}")
+        arrays[pre + "online/dilation"] = np.asarray(oc.dilation, dtype=float)
+        meta["online"] = {"controller": oc.controller, "step_height": float(oc.step_height)}
+    return meta
 
 
 def _map_arrays(model: str, bm: BalanceMap, path: Path, arrays: dict[str, NDArray[np.float64]]) -> dict[str, JsonValue]:
@@ -231,7 +246,20 @@ def _read_strategy(name: str, sm: Mapping[str, Any], path: Path,
             basins[ctrl] = StabilityBasin(t, c, g, kind, {"controller": str(bm.get("controller", ctrl))})
         except StsMonitorError as exc:
             raise ProfileError(f"{path}: basin {bp!r}: {exc}") from None
-    return StrategyProfile(strategy=name, template=tpl, basins=basins, n_trials=int(sm.get("n_trials", 0)))
+    online = None
+    if isinstance(sm.get("online"), dict):
+        om = sm["online"]
+        oc = OnlineCalibration(dilation=get(pre + "online/dilation"), controller=str(om.get("controller", "inputbounds")),
+                               step_height=_check_number(path, where, "online.step_height", om.get("step_height", 2.0)))
+        if oc.controller not in basins:
+            raise ProfileError(f"{path}: strategy {name}: the online calibration is for the {oc.controller!r} basin, "
+                               f"which the file does not have")
+        bad = oc.problems(basins[oc.controller].n_sets)
+        if bad:
+            raise ProfileError(f"{path}: key {pre}online/dilation: {bad[0]}")
+        online = oc
+    return StrategyProfile(strategy=name, template=tpl, basins=basins, n_trials=int(sm.get("n_trials", 0)),
+                           online=online)
 
 
 def _read_map(model: str, mm: Mapping[str, Any], path: Path, get: Callable[[str], NDArray[np.float64]]) -> BalanceMap:

@@ -34,6 +34,7 @@ Pena Cabra & Watanabe 2013, Fig. 2, §3.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -46,8 +47,9 @@ from numpy.typing import NDArray
 from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.errors import BasinError
 from sts_monitor.core.basin.stability_basin import DEFAULT_LIVE_ORDER, LiveBasin
-from sts_monitor.core.live.risk import RiskAssessor, RiskOutput, RiskParams, exit_direction, lead_time
+from sts_monitor.core.live.risk import RiskAssessor, RiskOutput, RiskParams, exit_direction, failure_mode, lead_time
 from sts_monitor.core.profile import SubjectProfile
+from sts_monitor.core.live.segmentation_stream import SegmentationStream
 from sts_monitor.core.segmentation.online import Event, OnlineSegmenter, SegmentationTemplate, SegmenterParams
 from sts_monitor.core.vocabulary import EventKind, Failure, Phase, RiskLevel, Vec2
 from sts_monitor.errors import StsMonitorError
@@ -72,6 +74,10 @@ class MonitorConfig:
     pert_baseline_tau_s: float = 1.0
     max_invalid_s: float = 0.5        # a longer run of invalid samples abandons the trial
     restart_jump_s: float = 1.0
+    segmentation_lag_s: float = 0.12  # the segmentation runs on a copy smoothed to this total lag
+    online_calibration: bool = False  # use the profile's online calibration (basin dilation) when it has one
+    origin_from_toe: bool = False     # basin origin x = the trial's own seated toe marker (Holmes 2020 §2.2.1)
+    origin_tau_s: float = 0.25        # ... averaged over this time constant while seated [s]
     match_signal: str = "auto"        # T-hat template matching on: auto (a_x; QS v_y) | acc_x | vel_x | vel_y
     segmenter: SegmenterParams = field(default_factory=SegmenterParams)
     risk: RiskParams = field(default_factory=RiskParams)
@@ -160,6 +166,7 @@ class BalanceMonitor:
         self.profile: SubjectProfile | None = None
         self.strategy = strategy
         self._basin: LiveBasin | None = None
+        self._step_height = 2.0  # share of the rise above which a backward exit predicts a step (never: 2)
         self._maps: Mapping[str, BalanceMap] = {}
         self._prepared: dict[tuple[str, str], tuple[LiveBasin, OnlineSegmenter]] = {}
         self.segmenter: OnlineSegmenter | None = None
@@ -192,6 +199,8 @@ class BalanceMonitor:
         if self._last_valid_ns is not None:  # an open trial ends with its outcome, published with the next state
             self._close_trial(self._last_valid_ns, f"strategy changed to {strategy}", self._pending)
         self.profile, self.strategy, self._basin, self.segmenter = profile, strategy, basin, segmenter
+        oc = profile.strategies[strategy].online
+        self._step_height = oc.step_height if self.config.online_calibration and oc is not None else 2.0
         self._maps = profile.maps
         self.risk.reset()
         self._reset_trial_outputs()
@@ -203,6 +212,13 @@ class BalanceMonitor:
         if self.profile is None:
             raise MonitorError("no profile is loaded")
         return self.load_profile(self.profile, strategy)
+
+    def prepared(self, strategy: str) -> tuple[LiveBasin, OnlineSegmenter]:
+        """The per-sample basin form (with the online calibration applied) and the segmenter the
+        loaded profile's ``strategy`` is judged with."""
+        if self.profile is None:
+            raise MonitorError("no profile is loaded")
+        return self._prepare(self.profile, strategy)
 
     def _prepare(self, profile: SubjectProfile, strategy: str) -> tuple[LiveBasin, OnlineSegmenter]:
         """Per-sample basin form and segmenter of ``strategy``, cached per profile: switching back and
@@ -225,6 +241,14 @@ class BalanceMonitor:
             basin = sp.basins[self.config.controller].live(DEFAULT_LIVE_ORDER, "girard", True)
         except BasinError as exc:
             raise MonitorError(f"basin cannot be prepared for live checks: {exc}") from exc
+        oc = sp.online
+        if self.config.online_calibration and oc is not None and oc.controller == self.config.controller \
+                and not oc.problems(basin.n_sets):
+            # each set dilated about its centre so the calibration successes' online states stay inside
+            # (core.calibration.online_dilation): the gauge of set k divided by dilation[k]
+            d = oc.dilation
+            basin = dataclasses.replace(basin, normals=basin.normals / d[:, None, None],
+                                        halfwidths=basin.halfwidths * d[:, None])
         try:
             signal = None if self.config.match_signal == "auto" else self.config.match_signal
             seg = OnlineSegmenter(SegmentationTemplate.from_template(sp.template, strategy, signal),
@@ -245,6 +269,9 @@ class BalanceMonitor:
         self._cable_last_ns: int | None = None
         self._pull_active = False
         self._pull_pending: int | None = None
+        self._stream: SegmentationStream | None = None
+        self._origin_x: float | None = None   # the trial's basin origin x (seated toe), lab frame
+        self._origin_ns: int | None = None
         self._trial_starts: list[tuple[int, int, str]] = []  # pending lab TRIAL_STARTs (stamp, seq, id)
         self.lab_trial = ""   # the lab's current trial id ('' when none was given)
         self._lab_rises = 0   # rises seen inside the current lab trial
@@ -383,16 +410,23 @@ class BalanceMonitor:
                 self.counters["dropped_stamp"] += 1
                 return MonitorOutput(None)
         self._last_ns = stamp_ns
-        lag_ns = int(round(filter_lag * 1e9)) if math.isfinite(filter_lag) and filter_lag >= 0 else 0
-        t_eff = stamp_ns - lag_ns
+        lag = filter_lag if math.isfinite(filter_lag) and 0 <= filter_lag < 1.0 else 0.0
+        t_judged = stamp_ns - int(round(lag * 1e9))  # the state of this sample is that of t_judged
+        stream = self._stream
+        if stream is None or stream.input_lag_s != lag:
+            stream = self._stream = SegmentationStream(c.segmentation_lag_s, lag)
+        # side channels and trial starts act at the segmentation's time (the smooth copy's stamps)
+        t_eff = t_judged - int(round(stream.lag_s * 1e9))
         events: list[Event] = []
-        self._advance_side(t_eff, events)
+        if stream.passthrough or stream.lag_s > 0:
+            self._advance_side(t_eff, events)
         out_events: list[EventSample] = self._pending
         self._pending = []
         self._apply_trial_starts(t_eff, out_events)
 
         # -- can we judge at all? --
         why = ""
+        smooth = None
         if self.profile is None or self.segmenter is None or self._basin is None:
             why = "no profile loaded"
             self.counters["no_profile"] += 1
@@ -416,19 +450,26 @@ class BalanceMonitor:
             elif not finite:
                 why = "non-finite CoM sample"
                 self.counters["non_finite"] += 1
+            else:
+                smooth = stream.update(t_judged, p, v, a)
+                if not smooth.valid:
+                    why = "segmentation filter warming up"
+                    self.counters["segmentation_warming_up"] += 1
         if why:
             if self._last_valid_ns is not None and (stamp_ns - self._last_valid_ns) * 1e-9 > c.max_invalid_s:
                 self._close_trial(self._last_valid_ns, "the data stopped", out_events)
             r = self.risk.unknown(why)
             return self._emit(stamp_ns, r, Phase.UNKNOWN, NAN, NAN, None, NAN, -1, None, NAN, out_events)
 
-        assert self.segmenter is not None and self._basin is not None and self.profile is not None
+        assert self.segmenter is not None and self._basin is not None and self.profile is not None and smooth is not None
         if self._last_valid_ns is not None and (stamp_ns - self._last_valid_ns) * 1e-9 > c.max_invalid_s:
             self._close_trial(self._last_valid_ns, "the data stopped", out_events)
         self._last_valid_ns = stamp_ns
         self.counters["judged"] += 1
-        ox, oy = self.profile.origin_lab
+        ox, oy = self._origin(stamp_ns)
         r_b = (p[0] - ox, p[1] - oy)
+        t_eff = smooth.stamp_ns
+        r_s = (smooth.position[0] - ox, smooth.position[1] - oy)
         seg = self.segmenter
         if self._pull_pending is not None:
             pert = self._pull_pending
@@ -439,7 +480,7 @@ class BalanceMonitor:
                                               seg.percent(pert), "cable force above baseline"
                                               + ("; T_hat frozen" if froze else "")))
         toe = None if self._toe is None else self._toe - ox
-        st = seg.update(t_eff, r_b, v, a, seat_force=self._seat, toe_x=toe)
+        st = seg.update(t_eff, r_s, smooth.velocity, smooth.acceleration, seat_force=self._seat, toe_x=toe)
         for e in st.events:
             if e.kind is EventKind.ONSET:  # the lab's id (#2, #3... for further rises inside it), else our own
                 if self.lab_trial:
@@ -453,19 +494,32 @@ class BalanceMonitor:
             self.trial_id = self._coming_trial_id()
 
         T = st.duration
+        # the judged state is the newest one (t_judged); the segmentation has found the onset and T_hat
+        # on the smooth copy up to t_eff
+        pct = seg.percent(t_judged) if t_judged != t_eff and st.phase in (Phase.RISING, Phase.STANDING,
+                                                                          Phase.FAILED) else st.percent_sts
         x = np.array([r_b[0], T * v[0], r_b[1], T * v[1]] if math.isfinite(T) else [r_b[0], NAN, r_b[1], NAN])
         beta, k = NAN, -1
         direction = Failure.NONE
-        if st.phase is Phase.RISING and math.isfinite(st.percent_sts) and st.percent_sts >= 0:
-            k = self._basin.step_at(st.percent_sts)
+        if st.phase is Phase.RISING and math.isfinite(pct) and pct >= 0:
+            k = self._basin.step_at(pct)
             beta = self._basin.gauge_at_step(k, x)
             direction = exit_direction(x, self._basin.centers[k], self._basin.halfwidths[k])
+            if self._step_height < 2.0:
+                rise = (r_b[1] - seg.seated_height) / max(1e-6, seg.stand_height - seg.seated_height)
+                direction = failure_mode(direction, rise, self._step_height)
         mp = self._map(r_b, v)
         # the Pai-Patton maps judge a CoM over the feet (Pena Cabra 2013 evaluate them from seat-off);
         # before seat-off the seated CoM lies far behind the heel, outside every map
         stable = mp[6] if mp is not None and seg.seat_off_ns is not None else None
+        starting = self._trial_starts[0] if self._trial_starts else None
+        if starting is not None and starting[0] <= t_judged - int(c.side_delay_s * 1e9):
+            # the judged state belongs to the lab's next trial, which the segmentation (later by its
+            # smoothing) has not reached yet: nothing of the previous trial carries over
+            r = self.risk.unknown(f"next trial {starting[2]} starting")
+            return self._emit(stamp_ns, r, Phase.UNKNOWN, NAN, T, x, NAN, -1, mp, NAN, out_events, trial_id=starting[2])
         if st.phase is Phase.RISING:
-            r = self.risk.update(1.0 - beta, direction, stable, st.percent_sts, stamp_ns) if k >= 0 else \
+            r = self.risk.update(1.0 - beta, direction, stable, pct, stamp_ns) if k >= 0 else \
                 self.risk.unknown("before the start of the basin")
         elif st.phase is Phase.FAILED:
             fail = Failure.STEP if seg.failure is EventKind.STEP else Failure.SIT
@@ -482,11 +536,34 @@ class BalanceMonitor:
             r = self.risk.fixed(RiskLevel.OK, Failure.NONE, "seated")
         lt = NAN
         if r.level in (RiskLevel.CAUTION, RiskLevel.DANGER) and st.phase is not Phase.FAILED:
-            lt = lead_time(r.failure, r_b, v, a, c.risk.max_lead_s)
+            lt = lead_time(r.failure, r_b, v, smooth.acceleration, c.risk.max_lead_s)
         elif st.phase is Phase.FAILED:
             lt = 0.0
-        return self._emit(stamp_ns, r, st.phase, st.percent_sts, T, x, beta, k, mp, lt, out_events,
-                          trial_id=trial_id_out)
+        return self._emit(stamp_ns, r, st.phase, pct, T, x, beta, k, mp, lt, out_events, trial_id=trial_id_out)
+
+    def _origin(self, stamp_ns: int) -> tuple[float, float]:
+        """Lab (x, z) of the basin origin for this sample: the ball of the foot of *this* trial.
+
+        Holmes 2020 §2.2.1 puts the origin at the trial's initial toe (MTP) marker, and the
+        calibration does so per trial; the profile's ``origin_lab`` is the median over the nominal
+        trials. A trial whose feet stand elsewhere (the foot-shift trials: 5-10 cm) would be judged
+        5-10 cm off. So while the subject sits the origin follows the toe marker (exponential
+        average, ``origin_tau_s``) and it is held from the onset to the end of the trial; without a
+        toe marker the profile's origin is used.
+        """
+        assert self.profile is not None and self.segmenter is not None
+        ox, oy = self.profile.origin_lab
+        c = self.config
+        if not c.origin_from_toe or self._toe is None:
+            return ox, oy
+        if self.segmenter.phase is Phase.SITTING:
+            if self._origin_x is None or self._origin_ns is None:
+                self._origin_x = self._toe
+            else:
+                a = min(1.0, max(0.0, (stamp_ns - self._origin_ns) * 1e-9) / c.origin_tau_s)
+                self._origin_x += a * (self._toe - self._origin_x)
+            self._origin_ns = stamp_ns
+        return (self._origin_x if self._origin_x is not None else ox), oy
 
     def _map(self, r_b: Vec2, v: Vec2) -> tuple[float, float, float, float, float, float, bool] | None:
         """(position, velocity, fwd simple, bwd simple, fwd variable, bwd variable, stable of the model in use)."""

@@ -15,7 +15,11 @@ Failure mode. A basin exit is called *forward* (STEP) or *backward* (SIT) by the
 state's horizontal deviation from the centre of the current set, each coordinate scaled by the
 set's half-width: ``s = (r_x - c_0)/h_0 + (T v_x - c_1)/h_1``; ``s > 0`` → STEP. A forward exit
 means the CoM is further forward or faster than any successful trial at that %STS, the situation
-in which a step is needed; a backward exit the reverse (Holmes 2020 §3, Fig. 6b).
+in which a step is needed; a backward exit the reverse (Holmes 2020 §3, Fig. 6b). But a backward
+loss of balance ends in a *step backwards* as well as a sit, depending on how far the subject has
+risen (the hips high above the seat cannot get back to it): with the height of the rise learnt
+from the calibration session's backward failures (:func:`failure_mode`, ``step_height``), a
+backward exit with the CoM above that share of the rise predicts a STEP.
 
 Lead time. Constant-acceleration extrapolation of the CoM: for a STEP the time until the CoM
 reaches the ball of the foot (the front of the support, basin origin ``r_x = 0``); for a SIT the
@@ -59,6 +63,14 @@ def exit_direction(state: FloatArray, center: FloatArray, halfwidth: FloatArray)
     h1 = halfwidth[1] if halfwidth[1] > 0 else 1.0
     s = (state[0] - center[0]) / h0 + (state[1] - center[1]) / h1
     return Failure.STEP if s > 0 else Failure.SIT
+
+
+def failure_mode(direction: Failure, rise_fraction: float, step_height: float) -> Failure:
+    """The predicted failure of an exit (module docstring): a backward exit (``SIT`` by
+    :func:`exit_direction`) above ``step_height`` of the rise (0 seated, 1 standing) is a STEP."""
+    if direction is Failure.SIT and math.isfinite(rise_fraction) and rise_fraction >= step_height:
+        return Failure.STEP
+    return direction
 
 
 def _time_to_zero(x: float, v: float, a: float) -> float:

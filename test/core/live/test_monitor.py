@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sts_monitor.core.body.whole_body_com import body_com, segment_table
-from sts_monitor.core.live.monitor import BalanceMonitor
+from sts_monitor.core.live.monitor import BalanceMonitor, MonitorConfig
 from sts_monitor.core.body.online_com import OnlineComEstimator, SampleStatus, SegmentModel, savgol_endpoint_weights
 from sts_monitor.core.live.risk import RiskAssessor, lead_time
 from sts_monitor.core.vocabulary import EventKind, Failure, Phase, RiskLevel
@@ -17,6 +17,9 @@ from live_trials import ORIGIN, make_profile, make_trial, true_duration
 
 NS = 1_000_000_000
 T0 = 5 * NS
+#: These cases feed the true CoM at lag 0; without the segmentation copy (issue 18: smoothed to 0.12 s
+#: for noisy low-lag estimates) onset, T_hat and freeze are those of the exact stream.
+EXACT = MonitorConfig(segmentation_lag_s=0.0)
 
 
 def test_savgol_weights_reproduce_a_quadratic_at_the_stated_lag() -> None:
@@ -106,7 +109,7 @@ def run(mon: BalanceMonitor, trial, cable: bool = True, subject: str = "S99", fr
 @pytest.mark.parametrize("scale", [0.85, 1.0, 1.2])
 def test_duration_estimate_converges_and_nominal_stays_inside(scale: float) -> None:
     prof = make_profile()
-    outs = run(BalanceMonitor(prof, "N"), make_trial(scale))
+    outs = run(BalanceMonitor(prof, "N", EXACT), make_trial(scale))
     rising = [o.state for o in outs if o.state.phase == Phase.RISING]
     T_true = true_duration(scale)
     errs = [abs(s.duration_estimate - T_true) / T_true for s in rising]
@@ -123,7 +126,7 @@ def test_duration_freezes_at_the_perturbation_and_exit_direction() -> None:
     prof = make_profile()
     for push, mode in ((8.0, Failure.STEP), (-8.0, Failure.SIT)):
         tr = make_trial(1.0, push=push, push_at=0.45)
-        outs = run(BalanceMonitor(prof, "N"), tr)
+        outs = run(BalanceMonitor(prof, "N", EXACT), tr)
         pert = [e for o in outs for e in o.events if e.kind == EventKind.PERTURBATION_ONSET]
         assert len(pert) == 1 and pert[0].stamp_ns == pytest.approx(T0 + tr.push_time * NS, abs=3e6)
         after = [o.state for o in outs if o.state.stamp_ns > pert[0].stamp_ns + 0.05 * NS and o.state.phase == 1]
