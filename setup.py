@@ -19,6 +19,7 @@ NODES = {
     "exo_consumer_example": "sts_monitor.ros.exo_consumer_example_node:main",
     "sts_dashboard": "sts_monitor.ros.dashboard_node:main",
     "sts_scene_markers": "sts_monitor.ros.scene_markers_node:main",
+    "mocap_adapter": "sts_monitor.ros.mocap_adapter_node:main",
 }
 
 setup(
@@ -34,6 +35,7 @@ setup(
         # the demo subject profile and session: `sts-monitor demo` and `replay` run from an install
         # (found through sts_monitor.io.package_data, not relative to the source tree)
         (f"share/{PACKAGE}/config/demo_profile", sorted(glob("config/demo_profile/*"))),
+        (f"share/{PACKAGE}/config/marker_maps", sorted(glob("config/marker_maps/*.yaml"))),
         (f"share/{PACKAGE}/bags/demo_session", sorted(glob("bags/demo_session/*"))),
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
         (f"share/{PACKAGE}/security", sorted(glob("security/*.xml"))),

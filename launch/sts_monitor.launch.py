@@ -6,7 +6,8 @@ this file only declares its arguments and turns the plan into ``launch_ros`` Nod
 (``ros2 launch sts_monitor sts_monitor.launch.py --show-args`` lists them with their defaults):
 ``profile:=/path/S01.npz``, ``strategy:=natural|momentum_transfer|quasi_static`` (or N|MT|QS),
 ``controller:=``, ``namespace:=rig1`` (every node and topic under /rig1), ``use_com_estimator:=false``
-(an external CoM source publishes sts/com), ``dashboard:=``, ``dashboard_port:=``, ``scene_markers:=``.
+(an external CoM source publishes sts/com), ``mocap_adapter:=true mocap_params:=lab.yaml`` (the
+lab's marker stream in), ``dashboard:=``, ``dashboard_port:=``, ``scene_markers:=``.
 In a pip venv (no ``launch`` package) start the same nodes as plain processes; docs/lab_setup.md
 gives the commands.
 """

@@ -33,6 +33,9 @@ LAUNCH_ARGUMENTS: dict[str, tuple[str, str]] = {
     "namespace": ("", "ROS namespace of every node and topic (e.g. rig1: /rig1/sts/alert); '' = none"),
     "use_com_estimator": ("true", "estimate the CoM from sts/markers (false: sts/com comes from elsewhere, "
                                   "e.g. OpenSim RT)"),
+    "mocap_adapter": ("false", "start mocap_adapter: the lab's marker stream -> sts/markers"),
+    "mocap_params": ("", "mocap_adapter parameter file (input type, topic, marker map, scale, axes); "
+                         "'' = config/mocap_adapter.yaml"),
     "dashboard": ("true", "serve the operator dashboard (sts_dashboard, localhost)"),
     "dashboard_port": ("8080", "dashboard TCP port"),
     "scene_markers": ("true", "publish sts/visualization/markers (MarkerArray) for RViz / Foxglove"),
@@ -130,6 +133,9 @@ def launch_plan(args: Mapping[str, str], share: Path) -> list[NodeLaunch]:
     if a["controller"].strip():
         monitor["controller"] = a["controller"].strip()
     nodes: list[NodeLaunch] = []
+    if _flag(a, "mocap_adapter"):
+        mocap = Path(a["mocap_params"]).expanduser().resolve() if a["mocap_params"].strip() else cfg / "mocap_adapter.yaml"
+        nodes.append(NodeLaunch("mocap_adapter", "mocap_adapter", ns, (mocap,)))
     if _flag(a, "use_com_estimator"):
         nodes.append(NodeLaunch("com_estimator", "com_estimator", ns, (cfg / "com_estimator.yaml",), dict(with_profile)))
     nodes.append(NodeLaunch("balance_monitor", "balance_monitor", ns, (cfg / "balance_monitor.yaml",), monitor))

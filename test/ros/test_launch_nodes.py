@@ -27,7 +27,8 @@ from sts_monitor.io.launch_plan import NodeLaunch, launch_plan, launch_ros_param
 
 ROOT = Path(__file__).resolve().parents[2]
 MODULES = {"com_estimator": "com_estimator_node", "balance_monitor": "balance_monitor_node",
-           "sts_dashboard": "dashboard_node", "sts_scene_markers": "scene_markers_node"}
+           "sts_dashboard": "dashboard_node", "sts_scene_markers": "scene_markers_node",
+           "mocap_adapter": "mocap_adapter_node"}
 
 PROBE = r"""
 import json, sys, time, rclpy
@@ -102,15 +103,15 @@ def test_launch_defaults(ros_env, tmp_path: Path) -> None:
 
 @pytest.mark.dds
 def test_launch_with_every_argument(ros_env, tmp_path: Path) -> None:
-    """strategy:=N (the code that used to arrive as false), a namespace, no CoM estimator (an external
-    CoM source), no dashboard, no scene markers."""
+    """strategy:=N (the code that used to arrive as false), a namespace, the mocap adapter instead of
+    nothing, no CoM estimator (an external CoM source), no dashboard, no scene markers."""
     from sts_monitor.io.package_data import demo_profile
 
     args = {"profile": str(demo_profile()), "strategy": "N", "controller": "inputbounds", "namespace": "rig1",
-            "use_com_estimator": "false", "dashboard": "false",
+            "use_com_estimator": "false", "mocap_adapter": "true", "mocap_params": "", "dashboard": "false",
             "dashboard_port": "8080", "scene_markers": "false"}
-    seen = _run(args, ros_env, tmp_path, ["/rig1/balance_monitor"],
-                ["/rig1/sts/balance_state", "/rig1/sts/alert", "/rig1/sts/com"], "/rig1/balance_monitor")
+    seen = _run(args, ros_env, tmp_path, ["/rig1/balance_monitor", "/rig1/mocap_adapter"],
+                ["/rig1/sts/balance_state", "/rig1/sts/alert", "/rig1/sts/markers"], "/rig1/balance_monitor")
     assert seen["params"]["strategy"][0] == "natural"
     assert seen["params"]["profile"][0] == str(demo_profile().resolve())
     assert not any(t.startswith("/sts/") for t in seen["topics"]), seen["topics"]  # nothing left the namespace
@@ -118,7 +119,8 @@ def test_launch_with_every_argument(ros_env, tmp_path: Path) -> None:
 
 
 @pytest.mark.dds
-@pytest.mark.parametrize("module, name", [("balance_monitor_node", "strategi"), ("com_estimator_node", "rate_hzz")])
+@pytest.mark.parametrize("module, name", [("balance_monitor_node", "strategi"), ("com_estimator_node", "rate_hzz"),
+                                          ("mocap_adapter_node", "marker_mapp")])
 def test_a_misspelt_parameter_stops_the_node_with_its_name(ros_env, tmp_path: Path, module: str, name: str) -> None:
     f = tmp_path / "p.yaml"
     f.write_text(f"/**:\n  ros__parameters:\n    {name}: 1\n")
