@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -23,11 +24,17 @@ def register(subparsers: Any) -> None:
                               description=__doc__.split("\n\n")[0])
     p.add_argument("bag", help="session bag (folder with metadata.yaml)")
     p.add_argument("--profile", required=True, help="subject profile (.npz)")
-    p.add_argument("--out", required=True, help="new MCAP bag for BalanceState / RiskAlert / TrialEvent")
+    p.add_argument("--out", required=True,
+                   help="new bag folder for BalanceState / RiskAlert / TrialEvent (OUT or OUT.mcap: the folder OUT)")
     p.add_argument("--strategy", default=None, help="N | MT | QS (default: the parameter file's)")
     p.add_argument("--params", default=None, help="balance_monitor parameter YAML (default config/balance_monitor.yaml)")
     p.add_argument("--com-params", default=None, help="com_estimator parameter YAML (default config/com_estimator.yaml)")
-    p.add_argument("--com-direct", action="store_true", help="judge the bag's /sts/com instead of its markers")
+    p.add_argument("--com-source", choices=("auto", "markers", "com"), default="auto",
+                   help="CoM to judge: estimated from /sts/markers, the bag's /sts/com (an external CoM source, "
+                        "e.g. OpenSim RT), or auto: the markers when they hold every marker the CoM model needs, "
+                        "else /sts/com")
+    p.add_argument("--com-direct", action="store_true", help="the same as --com-source com")
+    p.add_argument("--until", type=float, default=None, help="replay only the first this many seconds of the bag")
     p.add_argument("--follow-strategy", action="store_true",
                    help="switch the strategy at each TRIAL_START to the trial's labelled one (as the demo does live)")
     p.add_argument("--summary", default=None, help="also write a JSON summary here")
@@ -49,12 +56,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         prof = load_profile(args.profile)
         params, com_params = load_params(args.params, args.com_params)
-        if Path(args.out).exists():
-            raise CommandError(f"{args.out} already exists; choose another --out")
-        res = run_replay(args.bag, prof, args.strategy, params, com_params, args.com_direct, args.out,
-                         follow_strategy=args.follow_strategy)
-    except CommandError:
-        raise
+        res = run_replay(args.bag, prof, args.strategy, params, com_params, out=args.out,
+                         follow_strategy=args.follow_strategy, until_s=args.until,
+                         com_source="com" if args.com_direct else args.com_source)
     except StsMonitorError as exc:
         raise CommandError(str(exc)) from exc
     if not args.quiet:
@@ -62,12 +66,16 @@ def run(args: argparse.Namespace) -> int:
             print(line)
     rate = len(res.states) / res.elapsed_s if res.elapsed_s > 0 else float("nan")
     summary: dict[str, Any] = {
-        "bag": str(args.bag), "profile": str(args.profile), "out": str(args.out), "subject": prof.subject,
-        "messages_in": res.messages_in, "balance_states": len(res.states), "alerts": len(res.alerts),
+        "bag": str(args.bag), "profile": str(args.profile), "out": str(res.out), "subject": prof.subject,
+        "com_source": res.com_source, "messages_in": res.messages_in, "balance_states": len(res.states),
+        "invalid_samples": res.invalid_samples, "alerts": len(res.alerts),
         "events": len(res.events), "elapsed_s": round(res.elapsed_s, 3), "samples_per_s": round(rate, 1),
         "counters": res.counters}
-    print(f"replay: {len(res.states)} states, {len(res.alerts)} alerts, {len(res.events)} events in "
-          f"{res.elapsed_s:.2f} s ({rate:.0f} samples/s) -> {args.out}")
+    print(f"replay: {len(res.states)} states ({res.invalid_samples} without a valid CoM), {len(res.alerts)} alerts, "
+          f"{len(res.events)} events in {res.elapsed_s:.2f} s ({rate:.0f} samples/s), CoM from {res.com_source} "
+          f"-> {res.out}")
+    if res.all_invalid:
+        return _all_invalid(args, res, summary)
     full = summary
     if args.evaluate:
         from sts_monitor.core.evaluation.session_scores import headline
@@ -87,3 +95,16 @@ def run(args: argparse.Namespace) -> int:
         Path(args.summary).write_text(json.dumps(full, indent=2, default=str))
     print(json.dumps(summary, default=str))
     return 0
+
+
+def _all_invalid(args: argparse.Namespace, res: Any, summary: dict[str, Any]) -> int:
+    """Say loudly that nothing could be judged, write the summary without accuracy, exit 3."""
+    source = "the bag's /sts/com" if res.com_source == "com" else "/sts/markers (com_estimator)"
+    print(f"replay: ERROR: none of the {len(res.states)} samples had a valid CoM (CoM from {source}): every "
+          "judgement is UNKNOWN, so there is nothing to score and no accuracy is reported. Check the CoM source "
+          "(--com-source), the marker names the CoM model needs, the frame_id and the frame rate.", file=sys.stderr)
+    summary.update(all_invalid=True, accuracy=None)
+    if args.summary:
+        Path(args.summary).write_text(json.dumps(summary, indent=2, default=str))
+    print(json.dumps(summary, default=str))
+    return 3

@@ -19,9 +19,9 @@ from typing import Any
 from sts_monitor.core.live.monitor import AlertSample, BalanceMonitor, BalanceSample, EventSample, MonitorOutput
 from sts_monitor.core.profile import SubjectProfile
 from sts_monitor.errors import StsMonitorError
-from sts_monitor.io.bags import BagReader, BagWriter, header, new_msg
+from sts_monitor.io.bags import BagReader, BagWriter, bag_folder, header, new_msg
 from sts_monitor.io.labels import trial_start_strategy
-from sts_monitor.io.node_params import BALANCE_PARAMS, COM_PARAMS, com_estimator, defaults, monitor_config
+from sts_monitor.io.node_params import BALANCE_PARAMS, COM_PARAMS, com_estimator, defaults, monitor_config, strategy_code
 from sts_monitor.messages.conversions import alert_fields, balance_fields, comparable, event_fields
 from sts_monitor.messages.pipeline import (ComOut, estimate_com, feed_cable, feed_seat, feed_toe, feed_trial_start,
                                            judge_com, judge_com_out)
@@ -53,6 +53,19 @@ class ReplayResult:
     messages_in: int = 0
     elapsed_s: float = 0.0
     frame_id: str = "world"
+    com_source: str = "markers"  # what was judged: "markers" (estimated) or "com" (the bag's /sts/com)
+    first_stamp_ns: int | None = None  # bag time of the first message read: the timeline's zero
+    out: Path | None = None  # the bag folder written (``out`` normalised by :func:`~sts_monitor.io.bags.bag_folder`)
+
+    @property
+    def invalid_samples(self) -> int:
+        """Judged samples whose CoM was invalid (the monitor said UNKNOWN for want of a CoM)."""
+        return int(self.counters.get("monitor.invalid_com", 0))
+
+    @property
+    def all_invalid(self) -> bool:
+        """No sample had a valid CoM (or none was judged): nothing in this run can be scored."""
+        return not self.states or self.invalid_samples >= len(self.states)
 
 
 class _OutputSink:
@@ -86,6 +99,43 @@ class _OutputSink:
                 writer.write(OUT_EVENT[0], OUT_EVENT[1], o.state.stamp_ns if o.state else e.stamp_ns, msg)
 
 
+COM_SOURCES = ("auto", "markers", "com")
+
+
+def choose_com_source(bag: Path | str, reader: BagReader, requested: str, needed: tuple[str, ...]) -> str:
+    """``markers`` (estimate the CoM from /sts/markers) or ``com`` (judge the bag's /sts/com).
+
+    ``auto`` takes the markers when the bag's first MarkerSet names every marker the CoM model needs
+    (``needed``), else the bag's /sts/com: a CoM-only session (an external real-time CoM source such
+    as OpenSim RT, perhaps with a toe marker for step detection) replays without flags.
+
+    Raises
+    ------
+    ReplayError
+        When the requested source is not in the bag, naming what it has (and the missing markers).
+    """
+    have = reader.topics
+    if requested not in COM_SOURCES:
+        raise ReplayError(f"Unknown CoM source {requested!r}; use one of {', '.join(COM_SOURCES)}")
+    if requested == "com":
+        if Topic.COM not in have:
+            raise ReplayError(f"The bag {bag} has no {Topic.COM} topic (it has {sorted(have)})")
+        return "com"
+    if Topic.MARKERS not in have:
+        if requested == "auto" and Topic.COM in have:
+            return "com"
+        raise ReplayError(f"The bag {bag} has no {Topic.MARKERS} topic (it has {sorted(have)})")
+    first = next(reader.messages([Topic.MARKERS]), None)
+    names = set(first[3].names) if first is not None else set()
+    missing = [n for n in needed if n not in names]
+    if not missing:
+        return "markers"
+    if requested == "auto" and Topic.COM in have:
+        return "com"
+    raise ReplayError(f"The bag {bag}: its {Topic.MARKERS} lack {', '.join(missing)} (the CoM model needs "
+                      f"{', '.join(needed)}){'' if Topic.COM in have else f', and it has no {Topic.COM}'}")
+
+
 def _input_topics(bag: Path | str, have: dict[str, str], com_direct: bool, use_toe: bool,
                   trial_events: bool) -> list[str]:
     """The bag's topics a replay reads; the CoM source (markers, or /sts/com) must be there."""
@@ -103,7 +153,8 @@ def _input_topics(bag: Path | str, have: dict[str, str], com_direct: bool, use_t
 def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = None,
                params: dict[str, Any] | None = None, com_params: dict[str, Any] | None = None,
                com_direct: bool = False, out: Path | str | None = None, keep_coms: bool = False,
-               follow_strategy: bool = False, until_s: float | None = None, lab_trials: bool = True) -> ReplayResult:
+               follow_strategy: bool = False, until_s: float | None = None, lab_trials: bool = True,
+               com_source: str | None = None) -> ReplayResult:
     """Replay ``bag`` through the live pipeline's core and optionally write the outputs to ``out``.
 
     Parameters
@@ -118,9 +169,11 @@ def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = 
         balance_monitor / com_estimator parameter values (:mod:`sts_monitor.io.node_params`);
         defaults when omitted.
     com_direct : bool
-        Judge the bag's /sts/com instead of estimating the CoM from /sts/markers.
+        Judge the bag's /sts/com instead of estimating the CoM from /sts/markers (``com_source="com"``).
     out : path, optional
-        New MCAP bag for BalanceState, RiskAlert and TrialEvent.
+        New MCAP bag folder for BalanceState, RiskAlert and TrialEvent (``X.mcap`` names the folder
+        ``X``, see :func:`~sts_monitor.io.bags.bag_folder`); it must not exist, and is created only
+        once the input bag has been opened and its CoM source found.
     keep_coms : bool
         Keep every estimated CoM in :attr:`ReplayResult.coms` (markers mode).
     follow_strategy : bool
@@ -134,6 +187,9 @@ def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = 
         Hand every TRIAL_START of the bag's /sts/trial_events to the monitor
         (:meth:`~sts_monitor.core.live.monitor.BalanceMonitor.on_trial_start`: the lab's trial ids),
         as the live node does with its ``trial_start_topic``.
+    com_source : str, optional
+        ``auto`` | ``markers`` | ``com`` (:func:`choose_com_source`); default ``com`` with
+        ``com_direct``, else ``markers`` (``auto`` is what ``sts-monitor replay`` uses).
 
     Raises
     ------
@@ -142,7 +198,7 @@ def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = 
     """
     p = dict(defaults(BALANCE_PARAMS), **(params or {}))
     cp = dict(defaults(COM_PARAMS), **(com_params or {}))
-    strategy = strategy or p["strategy"]
+    strategy = strategy_code(strategy or p["strategy"])
     cfg = monitor_config(p)
     monitor = BalanceMonitor(None, strategy, cfg)
     monitor.load_profile(profile, strategy)
@@ -150,19 +206,28 @@ def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = 
     com_counters: Counter[str] = Counter()
     res = ReplayResult()
     use_toe = bool(p["use_markers_for_step"])
-    writer = BagWriter(out) if out is not None else None
+    source = com_source or ("com" if com_direct else "markers")
+    folder = bag_folder(out) if out is not None else None
+    if folder is not None and folder.exists():
+        raise ReplayError(f"The output bag {folder} already exists; remove it or choose another")
+    writer = BagWriter(folder) if folder is not None else None
+    res.out = folder
     sink = _OutputSink(res, writer, cfg.frame_id)
     current_strategy: str | None = None
     t0 = time.perf_counter()
     try:
-        if writer is not None:
-            writer.__enter__()
-        with BagReader(bag) as reader:
+        with BagReader(bag) as reader:  # the input is checked before the output is created
+            source = choose_com_source(bag, reader, source, tuple(est.model.markers) if est.model is not None else ())
+            com_direct = source == "com"
+            res.com_source = source
             wanted = _input_topics(bag, reader.topics, com_direct, use_toe, follow_strategy or lab_trials)
+            if writer is not None:
+                writer.__enter__()
             first_ns: int | None = None
             for topic, _, log_ns, msg in reader.messages(topics=wanted):
                 if first_ns is None:
                     first_ns = log_ns
+                    res.first_stamp_ns = log_ns
                 if until_s is not None and (log_ns - first_ns) * 1e-9 > until_s:
                     break
                 res.messages_in += 1
@@ -199,7 +264,7 @@ def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = 
                 elif topic == Topic.SEAT_FORCE:
                     feed_seat(monitor, msg)
     finally:
-        if writer is not None:
+        if writer is not None and writer.is_open:
             writer.__exit__(None, None, None)
     res.elapsed_s = time.perf_counter() - t0
     res.counters = {**res.counters, **{f"monitor.{k}": int(v) for k, v in monitor.counters.items()},
@@ -207,8 +272,9 @@ def run_replay(bag: Path | str, profile: SubjectProfile, strategy: str | None = 
     return res
 
 
-def timeline(res: ReplayResult) -> list[str]:
-    """Readable lines: every alert and event, in time order (seconds of the bag clock)."""
+def timeline(res: ReplayResult, t0_ns: int | None = None) -> list[str]:
+    """Readable lines: every alert and event, in time order, in seconds since ``t0_ns`` (default:
+    the bag's first message, :attr:`ReplayResult.first_stamp_ns`; the bag clock is epoch time)."""
     rows: list[tuple[int, str]] = []
     for a in res.alerts:
         lead = f", lead {a.lead_time:.2f} s" if math.isfinite(a.lead_time) else ""
@@ -219,7 +285,9 @@ def timeline(res: ReplayResult) -> list[str]:
         pct = f"{100 * e.percent_sts:5.1f} %STS" if math.isfinite(e.percent_sts) else "      --  "
         rows.append((e.stamp_ns, f"event {KINDS.get(e.kind, e.kind):<18} {pct} {e.trial_id:<12} {e.detail}"))
     rows.sort(key=lambda r: r[0])
-    return [f"{ns * 1e-9:12.3f}  {text}" for ns, text in rows]
+    zero = t0_ns if t0_ns is not None else (res.first_stamp_ns if res.first_stamp_ns is not None
+                                            else (rows[0][0] if rows else 0))
+    return [f"{(ns - zero) * 1e-9:9.3f} s  {text}" for ns, text in rows]
 
 
 def result_messages(res: ReplayResult) -> dict[str, list[Any]]:
