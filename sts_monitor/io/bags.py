@@ -249,6 +249,8 @@ class BagReader:
 
     def __enter__(self) -> "BagReader":
         path = Path(self.path)
+        if not path.exists() and bag_folder(path).is_dir():  # X.mcap names the folder X, as for BagWriter's users
+            path = bag_folder(path)
         if not path.exists():
             raise BagError(f"The bag {path} does not exist")
         try:
