@@ -10,16 +10,38 @@ import argparse
 import importlib
 import pkgutil
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from sts_monitor import __version__
 from sts_monitor import commands as _commands
 from sts_monitor.errors import StsMonitorError
 
 
+class DefaultsHelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Help text with each option's default, ``(default: X)``, unless it has none (None, False, an
+    empty list) or its help already names it; descriptions keep their line breaks."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help
+        if text is None or text == argparse.SUPPRESS or "%(default)" in text or not action.option_strings:
+            return text
+        d = action.default
+        if d is None or d is False or d is argparse.SUPPRESS or (isinstance(d, (list, tuple)) and not d):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+class CommandParser(argparse.ArgumentParser):
+    """The parser of ``sts-monitor`` and of each subcommand: help shows the defaults."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # argparse's own signature, forwarded
+        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every subcommand found in :mod:`sts_monitor.commands`."""
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="sts-monitor",
         description=(
             "Sit-to-stand balance monitoring: Stability Basins (Holmes et al. 2020) and "
