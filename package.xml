@@ -17,17 +17,23 @@
   <buildtool_depend>ament_python</buildtool_depend>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>sts_monitor_msgs</exec_depend>
+  <!-- launch/sts_monitor.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbags (pip only, no rosdep key): pip install rosbags==0.11.9, see README -->
+  <!-- pip only, no rosdep key: pip install -r requirements/jazzy.txt (rosbags 0.11.9 for bags,
+       ezc3d 1.7.2 for `sts-monitor import` of C3D files), see README -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -30,7 +30,7 @@ setup(
     package_data={f"{PACKAGE}.dashboard": ["static/*", "static/vendor/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
-        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}", ["package.xml", "LICENSE", "CHANGELOG.rst"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
         # the demo subject profile and session: `sts-monitor demo` and `replay` run from an install
         # (found through sts_monitor.io.package_data, not relative to the source tree)
