@@ -54,6 +54,11 @@ class Controller(str, enum.Enum):
 #: The controller codes in the order of Holmes's Table 4 columns.
 CONTROLLERS: tuple[str, ...] = tuple(c.value for c in Controller)
 
+#: How the Input Bounds slope is estimated (Holmes et al. 2020 Definition 2.2): ``paper`` (the
+#: paper's constrained least squares, the default), ``band`` (the narrowest enclosing band) or
+#: ``prior`` (a given slope, e.g. the population prior, with the offsets from the trials).
+IB_SLOPES: tuple[str, ...] = ("paper", "band", "prior")
+
 
 class Phase(enum.IntEnum):
     """Trial phase; values equal ``BalanceState.PHASE_*``."""

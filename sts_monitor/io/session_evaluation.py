@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sts_monitor.core.basin.trajectory_check import GaugeSource, check_trajectory, sample_at_steps
+from sts_monitor.core.basin.trajectory_check import GaugeSource, check_trajectory
 from sts_monitor.core.body.offline_filter import filter_and_differentiate
 from sts_monitor.core.body.whole_body_com import SegmentTable, com_from_markers, segment_table
 from sts_monitor.core.live.monitor import AlertSample, BalanceSample, EventSample
@@ -117,15 +117,19 @@ def _offline_columns(row: Row, tr: RawTrial, strategy: str, gauge: GaugeSource, 
                      origin: tuple[float, float], kinds: dict[str, float], index: _StateIndex) -> None:
     """Offline Appendix B (Holmes 2020 §2.5.3) and the T̂ errors; raises StsMonitorError when it cannot segment."""
     t_pert = kinds.get("PERTURBATION_ONSET")
-    com, valid, _ = com_from_markers(tr.marker_t, tr.markers, tr.visible, table)
-    t = tr.marker_t[valid]
-    p, v, a = filter_and_differentiate(t, com[valid] - np.array(origin))
+    if tr.markers:
+        com, valid, _ = com_from_markers(tr.marker_t, tr.markers, tr.visible, table)
+        t, com = tr.marker_t[valid], com[valid]
+    else:  # a CoM-only session: the recorded /sts/com, as `fit --com-source com` takes it
+        ok = np.all(np.isfinite(tr.com_pos), axis=1)
+        t, com = tr.com_t[ok], tr.com_pos[ok]
+    p, v, a = filter_and_differentiate(t, com - np.array(origin))
     seg = segment_trial(Kinematics(t, p, v, a), template, strategy, t_pert)
     T, start = seg.T, seg.start
     pct = (t - start) / T
     x = np.stack([p[:, 0], T * v[:, 0], p[:, 1], T * v[:, 1]], axis=1)
     norm = lambda tt: None if tt is None else max(0.0, (tt - start) / T)  # noqa: E731
-    chk = check_trajectory(gauge, sample_at_steps(pct, x), norm(t_pert),
+    chk = check_trajectory(gauge, states_at_steps(pct, x), norm(t_pert),
                            norm(kinds.get("STEP")), norm(kinds.get("SIT")))
     row.update({"offline_T": T, "offline_fail": chk.prediction == "fail", "offline_max_beta": chk.max_gauge})
     i0, i1 = index.span(tr.start_ns, tr.end_ns)
@@ -145,6 +149,34 @@ def _offline_columns(row: Row, tr: RawTrial, strategy: str, gauge: GaugeSource, 
     row["online_onset_found"] = any(s.phase == 1 for s in index.states[i0:i1])
 
 
+def states_at_steps(percent: NDArray[np.float64], states: NDArray[np.float64], n_steps: int = 200) -> NDArray[np.float64]:
+    """States at ``tau_k = k / n_steps`` linearly interpolated between samples, as the fit normalises its
+    trials (:func:`~sts_monitor.core.calibration.pipeline.normalise`); the nearest sample, at 100-120 Hz,
+    is up to half a frame (0.4 % of a 1.2 s rise) off the knot, enough to put a training trial outside
+    the tight naive box it was fitted into."""
+    tk = np.arange(n_steps) / n_steps
+    return np.stack([np.interp(tk, percent, states[:, j]) for j in range(states.shape[1])], axis=1)
+
+
+def trial_origin(tr: RawTrial, default: tuple[float, float]) -> tuple[float, float]:
+    """The trial's own basin origin, as the fit takes it (:func:`~sts_monitor.core.calibration.pipeline.basin_origin`:
+    the initial toe marker, else the TRIAL_START label ``foot.mtp_x_m``); ``default`` (the profile's
+    origin) when the trial has neither.
+
+    The offline check judges each trial in the coordinates its basin was fitted in: with the
+    profile's single origin a foot-shift trial sits the shift away from where it was fitted, and
+    the two checks of one trial disagreed (in-fit gauge 1.0, offline 3-6, on a 5-10 cm shift).
+    """
+    from sts_monitor.core.calibration.pipeline import CalibrationError, basin_origin
+    from sts_monitor.io.session_reader import trial_input
+
+    try:
+        o = basin_origin(trial_input(tr)).origin
+    except (CalibrationError, StsMonitorError):
+        return default
+    return float(o[0]), float(o[1])
+
+
 def _trial_row(tr: RawTrial, res: ReplayResult, strategy: str, gauge: GaugeSource, template: Template, table: SegmentTable,
                origin: tuple[float, float], index: _StateIndex) -> Row:
     """Every figure of one trial (online, detections, offline; ``offline_error`` when it cannot be segmented)."""
@@ -158,6 +190,7 @@ def _trial_row(tr: RawTrial, res: ReplayResult, strategy: str, gauge: GaugeSourc
     _online_columns(row, [a for a in res.alerts if tr.start_ns <= a.stamp_ns <= tr.end_ns], fail_ns)
     _detection_columns(row, [e for e in res.events if tr.start_ns <= e.stamp_ns <= tr.end_ns], tr)
     try:
+        origin = trial_origin(tr, origin)
         _offline_columns(row, tr, strategy, gauge, template, table, origin, kinds, index)
     except StsMonitorError as exc:
         row["offline_error"] = str(exc)
@@ -192,8 +225,9 @@ def _prediction_summary(rows: list[Row]) -> dict[str, Any]:
     fail = [r for r in rows if r["outcome"] != "success"]
     both = [r for r in rows if "offline_fail" in r]
     caught = [r for r in fail if r["online_fail"]]
-    leads = [r["lead_s"] for r in caught]
-    mode_ok = [r["predicted_mode"] == r["outcome"] for r in caught]
+    # a failure labelled without its STEP/SIT event has no onset time, so no lead time nor predicted mode
+    leads = [r["lead_s"] for r in caught if "lead_s" in r]
+    mode_ok = [r["predicted_mode"] == r["outcome"] for r in caught if "predicted_mode" in r]
     lead_err = [abs(r["predicted_lead_s"] - r["lead_s"]) for r in caught if math.isfinite(r.get("predicted_lead_s", math.nan))]
     t_err = {f"{int(100 * b)}%": _pct([r["T_hat_rel_error"][b] for r in rows if b in r.get("T_hat_rel_error", {})], 50)
              for b in PERCENT_BINS}

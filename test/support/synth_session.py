@@ -99,9 +99,19 @@ def default_trials(subject: str = "S01", strategies: tuple[str, ...] = ("N",), n
 
 def write_session(path: Path, trials: list[SynthTrial], subject: str = "S01", mass: float = 70.0,
                   height: float = 1.75, sex: str = "M", drop_topics: tuple[str, ...] = (),
-                  noise: float = 0.0005, seed: int = 1) -> Path:
-    """Write ``trials`` back to back into one MCAP bag at ``path`` (a folder)."""
+                  noise: float = 0.0005, seed: int = 1, com_only: bool = False, foot_label: bool = True) -> Path:
+    """Write ``trials`` back to back into one MCAP bag at ``path`` (a folder).
+
+    ``com_only``: no /sts/markers; /sts/com carries the body CoM of the markers (de Leva, 3 segments,
+    noise-free) and the TRIAL_START detail the foot (``foot.mtp_x_m``/``mtp_z_m`` at the toe marker,
+    heel, ankle; not with ``foot_label=False``), as a lab without markers would record it.
+    """
+    from sts_monitor.core.body.whole_body_com import com_from_markers, segment_table
     from sts_monitor.io.bags import BagWriter, header, new_msg, point, vector3
+
+    if com_only:
+        drop_topics = (*drop_topics, "/sts/markers")
+        table = segment_table("holmes3", "deleva", sex)
 
     rng = np.random.default_rng(seed)
     t_bag = 0.0
@@ -114,6 +124,14 @@ def write_session(path: Path, trials: list[SynthTrial], subject: str = "S01", ma
             detail = {"subject": subject, "strategy": tr.strategy, "condition": tr.condition,
                       "outcome": tr.outcome, "mass_kg": mass, "height_m": height, "sex": sex,
                       "true_start_s": tr.onset, "true_T_s": tr.duration}
+            if com_only and foot_label:
+                detail["foot"] = {"mtp_x_m": float(mk["toe"][0, 0]), "mtp_z_m": float(mk["toe"][0, 1]),
+                                  "heel_x_m": float(mk["heel"][0, 0]), "ankle_x_m": float(mk["ankle"][0, 0]),
+                                  "ankle_height_m": float(mk["ankle"][0, 1])}
+            if com_only:
+                com, _, _ = com_from_markers(t, mk, {n: np.ones(t.size, bool) for n in mk}, table)
+                com_v = np.gradient(com, t, axis=0)
+                com_a = np.gradient(com_v, t, axis=0)
             if "/sts/trial_events" not in drop_topics:
                 w.write("/sts/trial_events", "sts_monitor_msgs/msg/TrialEvent", ns0,
                         new_msg("sts_monitor_msgs/msg/TrialEvent", header=header(ns0), trial_id=tr.trial_id,
@@ -132,6 +150,13 @@ def write_session(path: Path, trials: list[SynthTrial], subject: str = "S01", ma
                     w.write("/sts/markers", "sts_monitor_msgs/msg/MarkerSet", ns,
                             new_msg("sts_monitor_msgs/msg/MarkerSet", header=header(ns), subject=subject,
                                     names=names, positions=pts, visible=np.array(vis, dtype=bool)))
+                if com_only:
+                    w.write("/sts/com", "sts_monitor_msgs/msg/ComState", ns,
+                            new_msg("sts_monitor_msgs/msg/ComState", header=header(ns),
+                                    position=point(com[j, 0], 0.0, com[j, 1]),
+                                    velocity=vector3(com_v[j, 0], 0.0, com_v[j, 1]),
+                                    acceleration=vector3(com_a[j, 0], 0.0, com_a[j, 1]), valid=True, source=1,
+                                    filter_lag=0.0, subject=subject))
                 if tr.pull_at is not None and "/sts/cable_force" not in drop_topics:
                     f = 19.6 + (150.0 if tr.pull_at <= tj < tr.pull_at + 0.25 else 0.0)
                     w.write("/sts/cable_force", "geometry_msgs/msg/WrenchStamped", ns,

@@ -1,7 +1,7 @@
 """What a fit can stand on: its basins checked on their own training trials, and what few trials can estimate.
 
 A basin fitted from some successful trials must hold those trials (each is a trajectory observed to
-reach the target set). One that excludes them is degenerate -- typically an Input Bounds or FF+FB
+reach the target set). An Input Bounds or naive basin that excludes most of them is degenerate -- typically an Input Bounds or FF+FB
 fit from about 5 trials, whose slope interpolates the trials (5 unknowns per knot and axis), so the
 band has zero width and the gains are arbitrary: the basin is metres to kilometres wide yet misses
 the very trials it was made from. :func:`check_training_trials` runs the paper's check (Holmes 2020
@@ -27,6 +27,15 @@ from sts_monitor.core.calibration.leave_one_out import EvalTrial, _check
 #: Half-width [m] of a basin in r_x beyond which it says nothing about a person (a basin set
 #: wider than this at any step is reported as degenerate whatever its training trials do).
 ABSURD_HALF_WIDTH_M = 2.0
+#: Share of its own training trials a basin may exclude before it is degenerate. A sound Input
+#: Bounds or FF+FB basin can miss a few (recovered pulls whose inputs are masked, the zero-order hold
+#: of the inputs between knots); one fitted from too few trials misses most or all of them.
+MAX_OUTSIDE_SHARE = 0.5
+#: Models whose basin must hold the trials it was fitted from: Input Bounds encloses every training
+#: input (Definition 2.2), the naive basin every training state. FF+FB and LQR are fixed controllers
+#: (eqs. 2.11, 2.6): a trial that followed its own inputs may leave their basin (Holmes 2020 Table 4:
+#: they keep 47 % and 12 % of held-out successes), so for them only the width is a degeneracy test.
+ENCLOSING_MODELS = ("inputbounds", "naive")
 
 
 @dataclass
@@ -40,8 +49,11 @@ class TrainingCheck:
 
     @property
     def degenerate(self) -> bool:
-        """True if it excludes any of its own training trials or is absurdly wide."""
-        return bool(self.outside) or self.max_half_width_rx > ABSURD_HALF_WIDTH_M
+        """True if it is absurdly wide, or is an enclosing model (:data:`ENCLOSING_MODELS`) that excludes
+        more than :data:`MAX_OUTSIDE_SHARE` of its own training trials."""
+        if self.max_half_width_rx > ABSURD_HALF_WIDTH_M:
+            return True
+        return self.controller in ENCLOSING_MODELS and len(self.outside) > MAX_OUTSIDE_SHARE * self.n_trials
 
     def describe(self) -> str:
         held = self.n_trials - len(self.outside)
@@ -54,6 +66,10 @@ class TrainingCheck:
         text += f"; half-width in r_x up to {self.max_half_width_rx:.3g} m"
         if self.degenerate:
             text += " -- DEGENERATE, not usable"
+        elif self.outside and self.controller in ENCLOSING_MODELS:
+            text += " -- WARNING: it excludes trials it was fitted from"
+        elif self.outside:
+            text += " (a fixed controller's basin need not hold them: each trial followed its own inputs)"
         return text
 
 

@@ -33,7 +33,7 @@ from sts_monitor.core.body.offline_filter import FilterError, filter_and_differe
 from sts_monitor.core.segmentation.outcome import OutcomeError, detect_outcome
 from sts_monitor.core.segmentation.offline import Kinematics, Segment, SegmentationError, Template, build_template, segment_trial
 from sts_monitor.errors import StsMonitorError
-from sts_monitor.core.vocabulary import CONTROLLERS
+from sts_monitor.core.vocabulary import CONTROLLERS, IB_SLOPES
 
 FloatArray = NDArray[np.float64]
 
@@ -114,8 +114,10 @@ class PreparedTrial:
 
     @property
     def failure_norm(self) -> float:
-        """``t_f`` (§2.5.1): earlier of step and sit in %STS; NaN for successes."""
-        return float(np.nanmin([self.step_norm, self.sit_norm])) if not self.success else float("nan")
+        """``t_f`` (§2.5.1): earlier of step and sit in %STS; NaN for successes and for a failure whose
+        onset was not found."""
+        times = [t for t in (self.step_norm, self.sit_norm) if np.isfinite(t)]
+        return float(min(times)) if times and not self.success else float("nan")
 
 
 def _initial(t: FloatArray, x: FloatArray, span: float = 0.2) -> FloatArray:
@@ -142,6 +144,58 @@ def perturbation_window(ti: TrialInput) -> tuple[float | None, float | None]:
     return None, None
 
 
+@dataclass(frozen=True)
+class BasinOrigin:
+    """The basin origin of a trial (lab x, z of the ball of the foot) and where it came from."""
+
+    origin: FloatArray  # (2,)
+    source: str
+    foot: dict[str, float]  # heel_x, ankle_x, ankle_height relative to the origin, when known; toe_x = 0
+    toe: FloatArray | None  # the gap-filled toe marker (N, 2), None without one
+
+
+def basin_origin(ti: TrialInput, max_gap_s: float = bc.MAX_GAP_S) -> BasinOrigin:
+    """The origin of Holmes 2020 §2.1.2 for one trial: the toe (MTP) marker over the trial's first 0.2 s,
+    else ``ti.foot_origin`` (the TRIAL_START label ``foot.mtp_x_m`` or a given position).
+
+    The fit and the offline check of ``replay --evaluate`` both take it from here, so they judge a
+    trial in the same coordinates.
+
+    Raises
+    ------
+    CalibrationError
+        When the toe marker is never visible at the start and no foot position is given.
+    """
+    where = f"trial {ti.trial_id}"
+    t = np.asarray(ti.marker_t, dtype=float)
+    foot: dict[str, float] = {"toe_x": 0.0}
+    if "toe" in ti.markers:
+        toe_filled, _ = bc.fill_gaps(t, ti.markers["toe"], ti.visible.get("toe", np.ones(t.size, bool)), "toe",
+                                     max_gap_s)
+        origin = _initial(t, toe_filled)
+        if not np.all(np.isfinite(origin)):
+            raise CalibrationError(f"{where}: the toe marker is never visible at the start of the trial")
+        for name in ("heel", "ankle"):
+            if name in ti.markers:
+                p0 = _initial(t, np.where(ti.visible.get(name, np.ones(t.size, bool))[:, None], ti.markers[name],
+                                          np.nan))
+                if np.all(np.isfinite(p0)):
+                    foot[f"{name}_x"] = float(p0[0] - origin[0])
+                    if name == "ankle":
+                        foot["ankle_height"] = float(p0[1] - origin[1])
+        return BasinOrigin(origin, "initial toe (MTP) marker", foot, toe_filled)
+    if ti.foot_origin is not None and np.all(np.isfinite(ti.foot_origin)):
+        origin = np.asarray(ti.foot_origin, dtype=float)
+        for name in ("heel", "ankle"):
+            if f"{name}_x" in ti.foot_labels:
+                foot[f"{name}_x"] = float(ti.foot_labels[f"{name}_x"] - origin[0])
+        if "ankle_height" in ti.foot_labels:
+            foot["ankle_height"] = float(ti.foot_labels["ankle_height"] - origin[1])
+        return BasinOrigin(origin, ti.foot_origin_source or "given foot origin", foot, None)
+    raise CalibrationError(f"{where}: no 'toe' marker and no foot position, so the basin origin (ball of the "
+                           "foot) is unknown; give it as the TRIAL_START label foot.mtp_x_m or --foot-origin")
+
+
 def prepare_trial(ti: TrialInput, table: bc.SegmentTable, com_source: str = "markers",
                   max_gap_s: float = bc.MAX_GAP_S) -> PreparedTrial:
     """CoM, origin, filtering and outcome of one trial.
@@ -158,34 +212,8 @@ def prepare_trial(ti: TrialInput, table: bc.SegmentTable, com_source: str = "mar
     where = f"trial {ti.trial_id}"
     notes: list[str] = []
     t = np.asarray(ti.marker_t, dtype=float)
-    toe_filled: FloatArray | None = None
-    foot: dict[str, float] = {"toe_x": 0.0}
-    if "toe" in ti.markers:
-        toe_filled, _ = bc.fill_gaps(t, ti.markers["toe"], ti.visible.get("toe", np.ones(t.size, bool)),
-                                            "toe", max_gap_s)
-        origin = _initial(t, toe_filled)
-        if not np.all(np.isfinite(origin)):
-            raise CalibrationError(f"{where}: the toe marker is never visible at the start of the trial")
-        origin_source = "initial toe (MTP) marker"
-        for name in ("heel", "ankle"):
-            if name in ti.markers:
-                p0 = _initial(t, np.where(ti.visible.get(name, np.ones(t.size, bool))[:, None], ti.markers[name],
-                                          np.nan))
-                if np.all(np.isfinite(p0)):
-                    foot[f"{name}_x"] = float(p0[0] - origin[0])
-                    if name == "ankle":
-                        foot["ankle_height"] = float(p0[1] - origin[1])
-    elif ti.foot_origin is not None and np.all(np.isfinite(ti.foot_origin)):
-        origin = np.asarray(ti.foot_origin, dtype=float)
-        origin_source = ti.foot_origin_source or "given foot origin"
-        for name in ("heel", "ankle"):
-            if f"{name}_x" in ti.foot_labels:
-                foot[f"{name}_x"] = float(ti.foot_labels[f"{name}_x"] - origin[0])
-        if "ankle_height" in ti.foot_labels:
-            foot["ankle_height"] = float(ti.foot_labels["ankle_height"] - origin[1])
-    else:
-        raise CalibrationError(f"{where}: no 'toe' marker and no foot position, so the basin origin (ball of the "
-                               "foot) is unknown; give it as the TRIAL_START label foot.mtp_x_m or --foot-origin")
+    bo = basin_origin(ti, max_gap_s)
+    origin, origin_source, foot, toe_filled = bo.origin, bo.source, bo.foot, bo.toe
     if com_source == "markers":
         com, valid, report = bc.com_from_markers(t, ti.markers, ti.visible, table, max_gap_s)
         if report.gaps:
@@ -340,11 +368,6 @@ def segment_group(trials: list[PreparedTrial], mass: float, subject: str, strate
 
 # --------------------------------------------------------------------------------------------- fit
 
-#: How the Input Bounds slope is estimated: Definition 2.2 (the paper's constrained least squares,
-#: the default), the narrowest enclosing band (not biased by the feedback correlation of inputs and
-#: states), or a given slope (``FitSettings.prior_slope``, e.g. the population prior) with the offsets
-#: from the trials.
-IB_SLOPES = ("paper", "band", "prior")
 #: Fewer successful trials than this: the Definition 2.2 slope is not identified (5 unknowns per
 #: knot and axis; at 5 trials it interpolates them and the band has zero width).
 MIN_SLOPE_TRIALS = 5
