@@ -19,11 +19,11 @@ from sts_monitor.errors import StsMonitorError
 
 class DefaultsHelpFormatter(argparse.RawDescriptionHelpFormatter):
     """Help text with each option's default, ``(default: X)``, unless it has none (None, False, an
-    empty list) or its help already names it; descriptions keep their line breaks."""
+    empty list) or its help already speaks of its default; descriptions keep their line breaks."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help
-        if text is None or text == argparse.SUPPRESS or "%(default)" in text or not action.option_strings:
+        if text is None or text == argparse.SUPPRESS or "default" in text.lower() or not action.option_strings:
             return text
         d = action.default
         if d is None or d is False or d is argparse.SUPPRESS or (isinstance(d, (list, tuple)) and not d):
