@@ -60,7 +60,7 @@ def main() -> int:
     ap.add_argument("--fit-out", type=Path, help="output folder of that fit (default: a temporary one)")
     args = ap.parse_args()
 
-    from sts_monitor.commands.evaluate import groups_from_fit_dir
+    from sts_monitor.io.trial_file import groups_from_fit_dir
     from sts_monitor.core.calibration.pipeline import fit_input_bounds_standardised, normalised_trials
     from sts_monitor.core.calibration.leave_one_out import _to_prepared, evaluate_all, evaluate_group
     from sts_monitor.core.calibration.tallies import tallies

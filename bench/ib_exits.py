@@ -39,7 +39,7 @@ def main() -> int:
     ap.add_argument("--eval-dir", type=Path, required=True)
     args = ap.parse_args()
 
-    from sts_monitor.commands.evaluate import groups_from_fit_dir
+    from sts_monitor.io.trial_file import groups_from_fit_dir
     from sts_monitor.core.calibration.pipeline import FitSettings, fit_basins
     from sts_monitor.core.calibration.leave_one_out import _lp, _to_prepared
 

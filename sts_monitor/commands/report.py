@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_calibration(args: argparse.Namespace) -> int:
-    from sts_monitor.commands.fit import load_trials
+    from sts_monitor.io.trial_file import load_trials
     from sts_monitor.plots.calibration import plot_basins, plot_segmentation_errors
     from sts_monitor.plots.balance_map import plot_balance_maps
     from sts_monitor.core.basin.target_set import target_set

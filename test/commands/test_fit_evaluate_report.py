@@ -87,7 +87,7 @@ def test_pavol_table_needs_the_midpoint_model(small_session, tmp_path, capsys):
 def test_fast_leave_one_out_equals_the_one_lp_per_step_reference(fitted):
     # the whole leave-one-out (fits, folds, checks at every dilation) with the fast gauges and
     # with the reference path (the LP of eq. 2.16 at every checked step) predict the same
-    from sts_monitor.commands.evaluate import groups_from_fit_dir
+    from sts_monitor.io.trial_file import groups_from_fit_dir
     from sts_monitor.core.calibration.leave_one_out import evaluate_group
 
     groups, _ = groups_from_fit_dir(fitted, None)
