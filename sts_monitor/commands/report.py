@@ -10,18 +10,17 @@ bar, risk level and alerts), linked from ``index.html`` (labelled vs detected, c
   error bar (like Pena Cabra & Watanabe 2013 Fig. 3; open = successful trial, filled = step/sit);
 * ``segmentation_errors.png``: start and T errors against the bags' ground truth, when known;
 * ``report.md``: the list of figures, the evaluation tables and what was skipped.
+
+The calibration figures are drawn by :func:`sts_monitor.plots.calibration_report.draw_calibration_report`,
+the session pages by :func:`sts_monitor.plots.session_pages.write_session_report`.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
-from sts_monitor.errors import CommandError, StsMonitorError
+from sts_monitor.errors import CommandError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,20 +40,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--subject", action="append", help="only this subject (repeatable; default all)")
     p.add_argument("--strategy", action="append", help="only this strategy (repeatable; default all)")
     p.set_defaults(func=run)
-
-
-def _seat_off_points(trials: list[dict[str, Any]], foot_length: float, height: float) -> dict[str, np.ndarray]:
-    """Map position/velocity at seat-off: the SEAT_OFF event if the bag had one, else the time of the
-    peak forward CoM velocity (close to seat-off in natural STS, Pena Cabra 2013 §4)."""
-    pos, vel, ok = [], [], []
-    for d in trials:
-        k = d["kin"]  # columns t, x, y, vx, vy (basin coordinates)
-        t_so = d.get("seat_off")
-        i = int(np.argmin(np.abs(k[:, 0] - t_so))) if t_so is not None else int(np.argmax(k[:, 3]))
-        pos.append(-k[i, 1] / foot_length)
-        vel.append(k[i, 3] / height)
-        ok.append(d["outcome"] == "success")
-    return {"position": np.array(pos), "velocity": np.array(vel), "stable": np.array(ok, dtype=bool)}
 
 
 def run_session(args: argparse.Namespace) -> int:
@@ -83,6 +68,7 @@ def run_session(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    """The session pages (``--bag``) and/or the calibration figures (``--fit-dir``)."""
     if args.bag is not None:
         code = run_session(args)
         if args.fit_dir is None:
@@ -93,75 +79,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_calibration(args: argparse.Namespace) -> int:
-    from sts_monitor.io.trial_file import load_trials
-    from sts_monitor.plots.calibration import plot_basins, plot_segmentation_errors
-    from sts_monitor.plots.balance_map import plot_balance_maps
-    from sts_monitor.core.basin.target_set import target_set
-    from sts_monitor.io.profile import ProfileError, load_profile
+    """``--fit-dir``: draw the calibration figures and report.md; print where they are and the problems met."""
+    from sts_monitor.plots.calibration_report import draw_calibration_report
 
-    fit_dir: Path = args.fit_dir
-    if not fit_dir.is_dir():
-        raise CommandError(f"--fit-dir: {fit_dir} is not a folder")
-    profiles = sorted(p for p in fit_dir.glob("*.npz") if not p.name.endswith("_trials.npz"))
-    if not profiles:
-        raise CommandError(f"--fit-dir: no subject profiles (*.npz) in {fit_dir}")
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    figures: list[str] = []
-    problems: list[str] = []
-    for ppath in profiles:
-        try:
-            prof = load_profile(ppath)
-        except ProfileError as exc:
-            problems.append(str(exc))
-            continue
-        if args.subject and prof.subject not in args.subject:
-            continue
-        tpath = fit_dir / f"{prof.subject}_trials.npz"
-        trials = load_trials(tpath) if tpath.is_file() else []
-        for st, sp in sorted(prof.strategies.items()):
-            if args.strategy and st not in args.strategy:
-                continue
-            trs = [d for d in trials if d["strategy"] == st]
-            succ = [d["states"][-1] for d in trs if d["outcome"] == "success"]
-            target = None
-            try:
-                if len(succ) >= 5:
-                    z = target_set(np.array(succ))
-                    target = (z.center, z.generators)
-            except StsMonitorError:
-                target = None
-            f = out / f"basins_{prof.subject}_{st}.png"
-            plot_basins(sp.basins, trs, f, title=(f"{prof.subject} {st}: basins (all {sp.n_trials} successes) "
-                                                  f"with {len(trs)} trials; T_nom {sp.T_nom:.2f} s"), target=target)
-            figures.append(f.name)
-        if prof.maps and trials:
-            pts = _seat_off_points(trials, prof.foot.foot_length, prof.height_m)
-            f = out / f"map_{prof.subject}.png"
-            plot_balance_maps(prof.maps, f, points=pts,
-                              title=f"{prof.subject}: seat-off of {len(trials)} trials (open: success, filled: step/sit)")
-            figures.append(f.name)
-    seg_path = fit_dir / "segmentation.json"
-    seg = json.loads(seg_path.read_text()) if seg_path.is_file() else {"trials": []}
-    if seg.get("trials"):
-        f = out / "segmentation_errors.png"
-        plot_segmentation_errors(seg["trials"], f)
-        figures.append(f.name)
-    lines = ["# Calibration report", "", f"fit folder: `{fit_dir}`", ""]
-    lines += ["## Figures", ""] + [f"- ![{f}]({f})" for f in figures] + [""]
-    if args.eval_dir is not None:
-        tt = args.eval_dir / "tallies.txt"
-        if tt.is_file():
-            lines += ["## Leave-one-out evaluation", "", "```", tt.read_text().rstrip(), "```", ""]
-        else:
-            problems.append(f"--eval-dir: {tt} not found")
-    fr = fit_dir / "fit_report.txt"
-    if fr.is_file():
-        lines += ["## Fit log (skipped trials and notes)", "", "```", fr.read_text().rstrip(), "```", ""]
-    if problems:
-        lines += ["## Problems", ""] + [f"- {p}" for p in problems]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
-    print(f"report: {len(figures)} figure(s) in {out} ({out / 'report.md'})")
-    for p in problems:
+    rep = draw_calibration_report(args.fit_dir, out, args.eval_dir, args.subject, args.strategy)
+    print(f"report: {len(rep.figures)} figure(s) in {out} ({out / 'report.md'})")
+    for p in rep.problems:
         print(f"  - {p}")
-    return 0 if figures else 1
+    return 0 if rep.figures else 1
