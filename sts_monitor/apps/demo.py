@@ -17,7 +17,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 from sts_monitor.apps.node_processes import REPO, spawn_node, stop_node
 from sts_monitor.core.evaluation.session_scores import GroupScores
@@ -29,6 +29,18 @@ from sts_monitor.io.replay import ReplayResult, parity, run_replay
 from sts_monitor.io.session_evaluation import evaluate_by_strategy
 from sts_monitor.core.vocabulary import Topic
 
+
+
+class LiveRun(TypedDict, total=False):
+    """What :func:`run_live` reports: exit codes, counts per topic and the node logs."""
+
+    logs: dict[str, str]  # node name -> log file
+    player_rc: int
+    played: dict[str, int]  # topic -> messages the player published
+    recorder_rc: int
+    recorded: dict[str, int]  # topic -> messages the recorder wrote
+    com_estimator_rc: int
+    balance_monitor_rc: int
 
 
 class LiveRunError(StsMonitorError):
@@ -111,7 +123,7 @@ def _play(bag: Path | str, env: dict[str, str], rate: float, reliable: bool, fol
 def run_live(bag: Path | str, profile: Path | str, out: Path | str, env: dict[str, str], rate: float = 1.0,
              reliable: bool = True, config_dir: Path | None = None, strategy: str = "N", workdir: Path | None = None,
              timeout: float = 600.0, controller: str | None = None, follow_strategy: bool = False,
-             until_s: float | None = None) -> dict[str, Any]:
+             until_s: float | None = None) -> LiveRun:
     """Play ``bag`` through live com_estimator → balance_monitor over DDS and record the outputs to ``out``.
 
     ``reliable`` switches every hop to reliable QoS with deep queues (lossless: what a recording or
@@ -131,8 +143,8 @@ def run_live(bag: Path | str, profile: Path | str, out: Path | str, env: dict[st
     work.mkdir(parents=True, exist_ok=True)
     com, mon = _start_nodes(profile, env, cfg, work, reliable, strategy, controller)
     rec = None
-    result: dict[str, Any] = {"logs": {"com_estimator": str(work / "com_estimator.log"),
-                                       "balance_monitor": str(work / "balance_monitor.log")}}
+    result: LiveRun = {"logs": {"com_estimator": str(work / "com_estimator.log"),
+                                "balance_monitor": str(work / "balance_monitor.log")}}
     try:
         rec = _start_recorder(out, env, reliable, {"com_estimator": com, "balance_monitor": mon}, work)
         played = _play(bag, env, rate, reliable, follow_strategy, until_s, timeout)
@@ -154,7 +166,7 @@ def run_live(bag: Path | str, profile: Path | str, out: Path | str, env: dict[st
 class DemoResult:
     """What a demo run produced: the live run, the replay of the same bag, their parity and the scores."""
 
-    live: dict[str, Any]  # run_live's result
+    live: LiveRun
     live_s: float  # wall time of the live run
     replay: ReplayResult
     parity: dict[str, Any]  # io.replay.parity of the recording and the replay

@@ -22,7 +22,8 @@ from typing import Any
 from sts_monitor.errors import CommandError
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``demo`` subcommand."""
     p = subparsers.add_parser("demo", help="live demo: nodes + real-time playback of the demo session + accuracy",
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--bag", default=None, help="session bag to play (default bags/demo_session)")

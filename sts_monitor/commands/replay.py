@@ -19,7 +19,8 @@ from typing import Any
 from sts_monitor.errors import CommandError, StsMonitorError
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``replay`` subcommand."""
     p = subparsers.add_parser("replay", help="run the live monitor on a bag, without DDS, as fast as possible",
                               description=__doc__.split("\n\n")[0])
     p.add_argument("bag", help="session bag (folder with metadata.yaml)")
