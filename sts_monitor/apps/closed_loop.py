@@ -25,13 +25,16 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sts_monitor.apps.node_processes import REPO, respawn_node, ros_env, spawn_node, stop_node
 from sts_monitor.io.protocol_file import load_protocol
 from sts_monitor.core.rig.trial_log import summarise
 from sts_monitor.errors import StsMonitorError
 
+if TYPE_CHECKING:  # rclpy only when a session runs (the CLI imports this module to build its parser)
+    from rclpy.client import Client
+    from rclpy.node import Node
 
 
 def _package_config_dir() -> Path:
@@ -211,7 +214,7 @@ def _start_nodes(settings: ClosedLoopSettings, protocol_file: Path, first_strate
                                                logs / "exo_consumer_example.log")
 
 
-def _arm(node: Any, client: Any, on: bool, timeout: float = 5.0) -> tuple[bool, str]:
+def _arm(node: Node, client: Client, on: bool, timeout: float = 5.0) -> tuple[bool, str]:
     """Call the manager's ``~/arm`` (std_srvs/SetBool); returns its success flag and message."""
     import rclpy
     from std_srvs.srv import SetBool
