@@ -11,7 +11,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from sts_monitor.core.synth import optimizer as so
 from sts_monitor.core.synth import session_plan as sp

@@ -54,7 +54,7 @@ def save_trials(path: Path, groups: Mapping[str, GroupResult]) -> None:
                          "seat_off": t.truth.get("seat_off"), "truth": t.truth,
                          "foot": t.foot})
     arrays["meta"] = np.array(json.dumps(meta))
-    np.savez_compressed(path, **arrays)
+    np.savez_compressed(path, **arrays)  # type: ignore[arg-type]  # numpy's stub reads **arrays as allow_pickle
 
 
 def load_trials(path: Path) -> list[TrialRecord]:

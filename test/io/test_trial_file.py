@@ -62,7 +62,7 @@ def test_groups_from_a_fit_folder_take_the_mass_from_the_profile(tmp_path: Path)
 
 
 def test_a_fit_folder_without_trial_files_is_named(tmp_path: Path) -> None:
-    with pytest.raises(TrialFileError, match="no <subject>_trials.npz"):
+    with pytest.raises(TrialFileError, match=r"no <subject>_trials\.npz"):
         groups_from_fit_dir(tmp_path, None)
     with pytest.raises(TrialFileError, match="is not a folder"):
         groups_from_fit_dir(tmp_path / "missing", None)

@@ -27,7 +27,8 @@ Kralj A., Jaeger R.J., Munih M. (1990) Analysis of standing up and sitting down 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
