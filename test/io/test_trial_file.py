@@ -20,7 +20,7 @@ def _trial(i: int, outcome: str, rng: np.random.Generator) -> PreparedTrial:
     kin = Kinematics(t, rng.normal(size=(31, 2)), rng.normal(size=(31, 2)), rng.normal(size=(31, 2)))
     tr = PreparedTrial(trial_id=f"S99_N_{i:02d}", subject="S99", strategy="N", condition="pull", outcome=outcome,
                        outcome_source="label", force_level="high", direction="forward", kin=kin,
-                       origin_lab=(0.3, 0.05), foot={"heel_x": -0.2, "ankle_x": -0.13, "ankle_height": 0.07},
+                       origin_lab=(0.3, 0.05), origin_source="initial toe (MTP) marker", foot={"heel_x": -0.2, "ankle_x": -0.13, "ankle_height": 0.07},
                        pert_time=1.2, pert_end=1.45, step_time=math.nan, sit_time=math.nan,
                        truth={"T": 1.2, "start": 0.9, "seat_off": 1.1})
     tr.segment = Segment(start=0.92, T=1.18, rmse=0.01, method="rmse", n_rmse_samples=40)

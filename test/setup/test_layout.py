@@ -32,7 +32,7 @@ ALLOWED: dict[str, set[str]] = {
     "io": CORE_HIGH | {"messages"},
     "dashboard": CORE_HIGH | {"messages"},
     "plots": CORE_HIGH | {"dashboard", "io", "messages"},
-    "ros_support": CORE_HIGH,
+    "ros_support": CORE_HIGH | {"messages"},
     "ros": CORE_HIGH | {"messages", "io", "dashboard", "ros_support"},
     "apps": CORE_HIGH | {"messages", "io", "dashboard", "plots", "ros_support"},
     "commands": CORE_HIGH | {"messages", "io", "dashboard", "plots", "apps", "ros_support", "commands",
