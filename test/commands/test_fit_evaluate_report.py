@@ -32,6 +32,17 @@ def test_fit_writes_a_loadable_profile(fitted):
     assert seg["summary"]["N"]["T"]["n"] == 20
 
 
+def test_fit_online_replays_the_trials_through_the_live_monitor(small_session, tmp_path):
+    out = tmp_path / "online"
+    rc = main(["fit", str(small_session), "--out", str(out), "--basins", "inputbounds", "--no-maps", "--online",
+               "--workers", "1", "--quiet"])
+    assert rc == 0
+    prof = load_profile(out / "S01.npz")
+    cal = prof.strategies["N"].online
+    assert cal is not None and cal.problems(prof.strategies["N"].basins["inputbounds"].centers.shape[0]) == []
+    assert "online calibration from" in (out / "fit_report.txt").read_text()
+
+
 def test_evaluate_and_report(fitted, tmp_path):
     ev = tmp_path / "ev"
     rc = main(["evaluate", "--fit-dir", str(fitted), "--out", str(ev), "--basins", "fffb,naive", "--workers", "1",
