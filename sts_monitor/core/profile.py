@@ -37,10 +37,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TypeAlias
 
+import numpy as np
+from numpy.typing import NDArray
+
 from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.stability_basin import StabilityBasin
-from sts_monitor.core.live.online_calibration import OnlineCalibration
 from sts_monitor.core.segmentation.offline import Template
+
+FloatArray = NDArray[np.float64]
 
 #: Pai–Patton map models (Pena Cabra & Watanabe 2013): constant and θ-dependent pendulum length.
 MAP_MODELS: tuple[str, ...] = ("simple", "inertia_variable")
@@ -72,6 +76,50 @@ class FootGeometry:
 
 #: Field names of :class:`FootGeometry`, in file order.
 FOOT_KEYS: tuple[str, ...] = ("foot_length", "heel_x", "toe_x", "ankle_x", "ankle_height")
+
+
+@dataclass(frozen=True)
+class OnlineCalibration:
+    """What the replay of the calibration session through the live monitor adds to a strategy's profile.
+
+    ``sts-monitor fit`` fits the basins on offline states; it then replays the calibration trials
+    through the monitor itself (the causal estimator, the online segmentation, the live basin form)
+    and stores, per strategy, what the live judgement needs to match what it will see
+    (:mod:`sts_monitor.core.calibration.online_dilation`):
+
+    * ``dilation`` (S,): per basin set the factor that keeps the online states of the calibration
+      successes inside (the monitor divides the live gauge of set k by ``dilation[k]``);
+    * ``controller``: the basin those factors belong to (``inputbounds``);
+    * ``step_height``: the share of the rise (0 seated, 1 standing: the template's heights) above
+      which a backward exit predicts a step backwards rather than a sit
+      (:func:`sts_monitor.core.live.risk.failure_mode`), learnt from the calibration failures; 2 (never)
+      when they do not tell.
+
+    A profile without it (older files, or a fit without ``--online``) is judged with the undilated basins.
+
+    References
+    ----------
+    Holmes P. D. et al. (2020), R. Soc. Open Sci. 7:191410, eq. (2.16), §2.5.
+    """
+
+    dilation: FloatArray
+    controller: str = "inputbounds"
+    step_height: float = 2.0
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.dilation, dtype=np.float64)
+        object.__setattr__(self, "dilation", d)
+
+    def problems(self, n_sets: int) -> list[str]:
+        """What makes it unusable with a basin of ``n_sets`` sets ([] if nothing)."""
+        out = []
+        if self.dilation.shape != (n_sets,):
+            out.append(f"dilation has shape {self.dilation.shape}, the basin has {n_sets} sets")
+        elif not np.all(np.isfinite(self.dilation)) or np.any(self.dilation < 1.0):
+            out.append("dilation must be finite and >= 1")
+        if not np.isfinite(self.step_height):
+            out.append("step_height must be finite")
+        return out
 
 
 @dataclass(frozen=True)

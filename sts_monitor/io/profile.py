@@ -11,7 +11,7 @@ Layout of the ``.npz`` (all arrays float64 unless said; ``S`` steps, ``P`` gener
     strategies/<ST>/basins/<CTRL>/centers      (S, 4)  zonotope centres, state [r_x, T v_x, r_y, T v_y]
     strategies/<ST>/basins/<CTRL>/generators   (S, 4, P) zero-padded generators
     strategies/<ST>/online/dilation            (S,)    optional: per-set dilation of the online judgement
-                                               (>= 1; core.live.online_calibration), metadata "online"
+                                               (>= 1; core.profile), metadata "online"
     maps/<MODEL>/<KEY>                         any array of BalanceMap.to_arrays() (MODEL: simple, inertia_variable);
                                                NaN allowed here (no boundary crossing), inf never
 
@@ -59,7 +59,7 @@ from numpy.typing import NDArray
 
 from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.stability_basin import StabilityBasin
-from sts_monitor.core.live.online_calibration import OnlineCalibration
+from sts_monitor.core.profile import OnlineCalibration
 from sts_monitor.core.profile import (
     FOOT_KEYS,
     FootGeometry,

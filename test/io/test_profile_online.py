@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sts_monitor.core.live.monitor import BalanceMonitor, MonitorConfig
-from sts_monitor.core.live.online_calibration import OnlineCalibration
+from sts_monitor.core.profile import OnlineCalibration
 from sts_monitor.io.profile import ProfileError, load_profile, save_profile
 from live_trials import ORIGIN, make_profile, make_trial
 

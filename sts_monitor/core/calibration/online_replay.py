@@ -38,7 +38,7 @@ from sts_monitor.core.basin.stability_basin import LiveBasin
 from sts_monitor.core.calibration.online_dilation import JudgedTrial, debounced, dilation_factors
 from sts_monitor.core.calibration.pipeline import TrialInput
 from sts_monitor.core.live.monitor import BalanceMonitor, BalanceSample, MonitorConfig
-from sts_monitor.core.live.online_calibration import OnlineCalibration
+from sts_monitor.core.profile import OnlineCalibration
 from sts_monitor.core.live.risk import Failure, exit_direction
 from sts_monitor.core.profile import SubjectProfile
 from sts_monitor.errors import StsMonitorError
