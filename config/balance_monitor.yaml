@@ -13,6 +13,8 @@
     max_invalid_s: 0.5        # longer invalid runs abandon the trial [s]
     restart_jump_s: 1.0       # a stamp this far back restarts the stream [s]
     online_calibration: false # judge with the profile's per-set basin dilation (fit --online) when it has one
+    dilation_scale: 1.0       # share a of that dilation used (set k: 1 + a (d_k - 1)) until a pull is seen
+    dilation_scale_after_pull: 1.0  # ... and once a pull was seen in the rise (bench/online_levers.py)
     origin_from_toe: false    # basin origin x = this trial's seated toe marker (Holmes 2020 §2.2.1)
     segmentation:
       lag: 0.12               # onset, T_hat and events run on a copy of /sts/com smoothed to this total

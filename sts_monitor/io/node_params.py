@@ -83,6 +83,10 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
                                   None, None),
     "online_calibration": (False, "judge with the profile's online calibration (per-set basin dilation from the "
                            "calibration replay) when it has one", None, None),
+    "dilation_scale": (1.0, "share a of the online dilation used (set k dilated by 1 + a (d_k - 1)) until a "
+                       "pull is seen in the rise", 0.0, 10.0),
+    "dilation_scale_after_pull": (1.0, "share of the online dilation used once a pull was seen in the rise",
+                                  0.0, 10.0),
     "origin_from_toe": (False, "basin origin x = the trial's own seated toe marker (else the profile's)", None, None),
     "segmentation.lag": (0.12, "the segmentation runs on a copy of the CoM stream smoothed to this total lag "
                          "(the judged state keeps the estimator's) [s]", 0.0, 1.0),
@@ -214,6 +218,7 @@ def monitor_config(p: dict[str, Any]) -> MonitorConfig:
         max_invalid_s=float(p["max_invalid_s"]), restart_jump_s=float(p["restart_jump_s"]),
         match_signal=str(p["segmentation.match_signal"]), segmentation_lag_s=float(p["segmentation.lag"]),
         online_calibration=bool(p["online_calibration"]), origin_from_toe=bool(p["origin_from_toe"]),
+        dilation_scale=float(p["dilation_scale"]), dilation_scale_after_pull=float(p["dilation_scale_after_pull"]),
         segmenter=SegmenterParams(min_prefix_s=float(p["segmentation.min_prefix_s"]),
                                   onset_s=float(p["segmentation.onset_s"]),
                                   align_at_peak=bool(p["segmentation.align_at_peak"]),

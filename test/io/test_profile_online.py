@@ -61,3 +61,40 @@ def test_monitor_divides_the_gauge_by_the_dilation() -> None:
     assert len(plain) == len(dil) > 100 and off == plain
     for (k, g0), (k1, g1) in zip(plain, dil):
         assert k == k1 and g1 == pytest.approx(g0 / d[k], rel=1e-12)
+
+
+def test_dilation_share_before_and_after_a_pull() -> None:
+    """dilation_scale a dilates set k by 1 + a (d_k - 1) until a pull is seen in the rise,
+    dilation_scale_after_pull from then on (the samples after the cable force rose)."""
+    n = make_profile().strategies["N"].basins["inputbounds"].n_sets
+    tr = make_trial(1.0, push=2.0, push_at=0.5)
+    assert tr.push_time is not None
+    ox, oy = ORIGIN
+    d = np.linspace(1.0, 3.0, n)
+
+    def gauges(prof, cfg):
+        mon = BalanceMonitor(prof, "N", cfg)
+        out = []
+        for i in range(len(tr.t)):
+            ns = 5 * NS + int(round(tr.t[i] * NS))
+            pulling = tr.push_time <= tr.t[i] <= tr.push_time + 0.25
+            mon.on_cable_force(ns, 80.0 if pulling else 0.0)
+            o = mon.on_com(ns, tr.pos[i] + [ox, oy], tr.vel[i], tr.acc[i], True, 0.0)
+            if o.state.phase == 1:
+                out.append((tr.t[i], o.state.basin_step, o.state.basin_gauge))
+        return out
+
+    plain = gauges(make_profile(), MonitorConfig())
+    mixed = gauges(_with_dilation(d), MonitorConfig(online_calibration=True, dilation_scale=0.5,
+                                                    dilation_scale_after_pull=0.0))
+    assert len(plain) == len(mixed) > 100
+    before = after = 0
+    for (t, k, g0), (_, k1, g1) in zip(plain, mixed):
+        assert k == k1
+        if t < tr.push_time:
+            assert g1 == pytest.approx(g0 / (1.0 + 0.5 * (d[k] - 1.0)), rel=1e-12)
+            before += 1
+        elif t > tr.push_time + 0.2:  # seen at the segmentation copy's time (0.12 s later) + side delay
+            assert g1 == pytest.approx(g0, rel=1e-12)
+            after += 1
+    assert before > 20 and after > 20

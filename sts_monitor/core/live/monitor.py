@@ -34,7 +34,6 @@ Pena Cabra & Watanabe 2013, Fig. 2, §3.
 from __future__ import annotations
 
 import bisect
-import dataclasses
 import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -76,6 +75,8 @@ class MonitorConfig:
     restart_jump_s: float = 1.0
     segmentation_lag_s: float = 0.12  # the segmentation runs on a copy smoothed to this total lag
     online_calibration: bool = False  # use the profile's online calibration (basin dilation) when it has one
+    dilation_scale: float = 1.0       # share a of the online dilation used (set k: 1 + a (d_k - 1)) ...
+    dilation_scale_after_pull: float = 1.0  # ... and once a pull was seen in this rise
     origin_from_toe: bool = False     # basin origin x = the trial's own seated toe marker (Holmes 2020 §2.2.1)
     origin_tau_s: float = 0.25        # ... averaged over this time constant while seated [s]
     match_signal: str = "auto"        # T-hat template matching on: auto (a_x; QS v_y) | acc_x | vel_x | vel_y
@@ -167,6 +168,7 @@ class BalanceMonitor:
         self.strategy = strategy
         self._basin: LiveBasin | None = None
         self._step_height = 2.0  # share of the rise above which a backward exit predicts a step (never: 2)
+        self._dilation: FloatArray | None = None  # per-set dilation of the online calibration in use
         self._maps: Mapping[str, BalanceMap] = {}
         self._prepared: dict[tuple[str, str], tuple[LiveBasin, OnlineSegmenter]] = {}
         self.segmenter: OnlineSegmenter | None = None
@@ -200,7 +202,10 @@ class BalanceMonitor:
             self._close_trial(self._last_valid_ns, f"strategy changed to {strategy}", self._pending)
         self.profile, self.strategy, self._basin, self.segmenter = profile, strategy, basin, segmenter
         oc = profile.strategies[strategy].online
-        self._step_height = oc.step_height if self.config.online_calibration and oc is not None else 2.0
+        use = self.config.online_calibration and oc is not None and oc.controller == self.config.controller \
+            and not oc.problems(basin.n_sets)
+        self._step_height = oc.step_height if use and oc is not None else 2.0
+        self._dilation = oc.dilation if use and oc is not None else None
         self._maps = profile.maps
         self.risk.reset()
         self._reset_trial_outputs()
@@ -214,8 +219,8 @@ class BalanceMonitor:
         return self.load_profile(self.profile, strategy)
 
     def prepared(self, strategy: str) -> tuple[LiveBasin, OnlineSegmenter]:
-        """The per-sample basin form (with the online calibration applied) and the segmenter the
-        loaded profile's ``strategy`` is judged with."""
+        """The per-sample basin form (without the online dilation, which the judgement applies) and
+        the segmenter the loaded profile's ``strategy`` is judged with."""
         if self.profile is None:
             raise MonitorError("no profile is loaded")
         return self._prepare(self.profile, strategy)
@@ -241,14 +246,6 @@ class BalanceMonitor:
             basin = sp.basins[self.config.controller].live(DEFAULT_LIVE_ORDER, "girard", True)
         except BasinError as exc:
             raise MonitorError(f"basin cannot be prepared for live checks: {exc}") from exc
-        oc = sp.online
-        if self.config.online_calibration and oc is not None and oc.controller == self.config.controller \
-                and not oc.problems(basin.n_sets):
-            # each set dilated about its centre so the calibration successes' online states stay inside
-            # (core.calibration.online_dilation): the gauge of set k divided by dilation[k]
-            d = oc.dilation
-            basin = dataclasses.replace(basin, normals=basin.normals / d[:, None, None],
-                                        halfwidths=basin.halfwidths * d[:, None])
         try:
             signal = None if self.config.match_signal == "auto" else self.config.match_signal
             seg = OnlineSegmenter(SegmentationTemplate.from_template(sp.template, strategy, signal),
@@ -504,6 +501,11 @@ class BalanceMonitor:
         if st.phase is Phase.RISING and math.isfinite(pct) and pct >= 0:
             k = self._basin.step_at(pct)
             beta = self._basin.gauge_at_step(k, x)
+            if self._dilation is not None:
+                # set k dilated about its centre by 1 + a (d_k - 1) (core.calibration.online_dilation): its
+                # gauge is beta / that; a = dilation_scale, or dilation_scale_after_pull once a pull was seen
+                share = c.dilation_scale if seg.pull_ns is None else c.dilation_scale_after_pull
+                beta = beta / (1.0 + share * (float(self._dilation[k]) - 1.0))
             direction = exit_direction(x, self._basin.centers[k], self._basin.halfwidths[k])
             if self._step_height < 2.0:
                 rise = (r_b[1] - seg.seated_height) / max(1e-6, seg.stand_height - seg.seated_height)
