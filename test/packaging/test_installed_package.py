@@ -99,3 +99,18 @@ def test_installed_node_entry_point_starts(installed, ros_env, tmp_path: Path) -
             proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=30)
     assert rc == 0, log.read_text()[-2000:]
+
+
+@pytest.mark.dds
+def test_installed_demo_runs_the_first_seconds(installed, ros_env, tmp_path: Path) -> None:
+    """`sts-monitor demo --until 10` from the install: it finds the installed bag and profile, plays them
+    through the installed nodes and replays them."""
+    prefix, env = installed
+    env = {**env, "ROS_DOMAIN_ID": ros_env["ROS_DOMAIN_ID"], "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    out = _run([str(prefix / "bin" / "sts-monitor"), "demo", "--until", "10"], env, tmp_path, timeout=400)
+    share = prefix / "share" / "sts_monitor"
+    assert f"demo: playing {share / 'bags' / 'demo_session'}" in out.stdout, (out.stdout[-2000:], out.stderr[-2000:])
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["parity"]["/sts/balance_state"]["replay"] > 1000
+    # exit 1 means live != replay: dropped samples on a loaded machine (test/ros/test_dds_parity.py's matter)
+    assert out.returncode == 0 or (out.returncode == 1 and not summary["parity"]["identical"]), out.stderr[-2000:]
