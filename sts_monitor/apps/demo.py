@@ -63,10 +63,11 @@ def default_bag() -> Path:
 
 
 def _start_nodes(profile: Path | str, env: dict[str, str], cfg: Path, work: Path, reliable: bool, strategy: str,
-                 controller: str | None) -> tuple[subprocess.Popen, subprocess.Popen]:
-    """com_estimator and balance_monitor; ``reliable``: reliable QoS with deep queues on every hop."""
+                 controller: str | None, com_direct: bool = False) -> tuple[subprocess.Popen | None, subprocess.Popen]:
+    """com_estimator (none with ``com_direct``) and balance_monitor; ``reliable``: reliable QoS with
+    deep queues on every hop."""
     q: dict[str, Any] = {"input_reliability": "reliable", "input_depth": 2000} if reliable else {}
-    com = spawn_node("sts_monitor.ros.com_estimator_node",
+    com = None if com_direct else spawn_node("sts_monitor.ros.com_estimator_node",
                      {**q, **({"output_depth": 2000} if reliable else {}), "profile": str(profile)}, env,
                      work / "com_estimator.log", params_file=cfg / "com_estimator.yaml")
     mon = spawn_node("sts_monitor.ros.balance_monitor_node",
@@ -103,12 +104,14 @@ def _start_recorder(out: Path | str, env: dict[str, str], reliable: bool, nodes:
 
 
 def _play(bag: Path | str, env: dict[str, str], rate: float, reliable: bool, follow_strategy: bool,
-          until_s: float | None, timeout: float) -> dict[str, int]:
-    """Play ``bag`` into DDS once the nodes have subscribed; returns the player's counts per topic."""
+          until_s: float | None, timeout: float, com_direct: bool = False) -> dict[str, int]:
+    """Play ``bag`` into DDS once the nodes have subscribed; returns the player's counts per topic.
+    ``com_direct``: the bag's /sts/com goes straight to balance_monitor (an external CoM source)."""
+    waits = (["--com-direct", "--wait", f"{Topic.COM}:1"] if com_direct else
+             ["--wait", f"{Topic.MARKERS}:2", f"{Topic.CABLE_FORCE}:1", "--wait-graph", f"{Topic.COM}:1:1"])
     play_cmd = [sys.executable, "-m", "sts_monitor.ros.bag_player", str(bag), "--rate", str(rate),
                 "--reliability", "reliable" if reliable else "best_effort", "--depth", "2000" if reliable else "10",
-                "--wait", "/sts/markers:2", "/sts/cable_force:1", "--wait-graph", "/sts/com:1:1",
-                "--settle", "3.0", "--linger", "3"]
+                *waits, "--settle", "3.0", "--linger", "3"]
     if follow_strategy:
         play_cmd += ["--set-strategy", "/balance_monitor/set_strategy"]
     if until_s is not None:
@@ -123,13 +126,15 @@ def _play(bag: Path | str, env: dict[str, str], rate: float, reliable: bool, fol
 def run_live(bag: Path | str, profile: Path | str, out: Path | str, env: dict[str, str], rate: float = 1.0,
              reliable: bool = True, config_dir: Path | None = None, strategy: str = "N", workdir: Path | None = None,
              timeout: float = 600.0, controller: str | None = None, follow_strategy: bool = False,
-             until_s: float | None = None) -> LiveRun:
+             until_s: float | None = None, com_direct: bool = False) -> LiveRun:
     """Play ``bag`` through live com_estimator → balance_monitor over DDS and record the outputs to ``out``.
 
     ``reliable`` switches every hop to reliable QoS with deep queues (lossless: what a recording or
     a parity check needs); otherwise the nodes run with their configured sensor-data QoS.
     ``follow_strategy`` has the player switch the monitor's strategy at each TRIAL_START, ``until_s``
-    plays only the bag's first seconds. Returns the exit codes (``com_estimator_rc``,
+    plays only the bag's first seconds. ``com_direct`` runs no com_estimator: the player plays the
+    bag's /sts/com to balance_monitor, as an external real-time CoM source would publish it (the
+    replay to compare with is ``run_replay(com_source="com")``). Returns the exit codes (``com_estimator_rc``,
     ``balance_monitor_rc``, ``player_rc``, ``recorder_rc``), the player's and recorder's counts per
     topic (``played``, ``recorded``) and the node log paths (``logs``).
 
@@ -141,13 +146,13 @@ def run_live(bag: Path | str, profile: Path | str, out: Path | str, env: dict[st
     cfg = config_dir or default_config_dir()
     work = Path(workdir or tempfile.mkdtemp(prefix="sts_live_"))
     work.mkdir(parents=True, exist_ok=True)
-    com, mon = _start_nodes(profile, env, cfg, work, reliable, strategy, controller)
+    com, mon = _start_nodes(profile, env, cfg, work, reliable, strategy, controller, com_direct)
     rec = None
-    result: LiveRun = {"logs": {"com_estimator": str(work / "com_estimator.log"),
-                                "balance_monitor": str(work / "balance_monitor.log")}}
+    nodes = {"balance_monitor": mon, **({"com_estimator": com} if com is not None else {})}
+    result: LiveRun = {"logs": {name: str(work / f"{name}.log") for name in nodes}}
     try:
-        rec = _start_recorder(out, env, reliable, {"com_estimator": com, "balance_monitor": mon}, work)
-        played = _play(bag, env, rate, reliable, follow_strategy, until_s, timeout)
+        rec = _start_recorder(out, env, reliable, nodes, work)
+        played = _play(bag, env, rate, reliable, follow_strategy, until_s, timeout, com_direct)
         result["player_rc"] = 0
         result["played"] = played
         out_text, _ = rec.communicate(timeout=timeout)
@@ -155,7 +160,8 @@ def run_live(bag: Path | str, profile: Path | str, out: Path | str, env: dict[st
         lines = [ln for ln in out_text.strip().splitlines() if ln.startswith("{")]
         result["recorded"] = json.loads(lines[-1])["recorded"] if lines else {}
     finally:
-        result["com_estimator_rc"] = stop_node(com)
+        if com is not None:
+            result["com_estimator_rc"] = stop_node(com)
         result["balance_monitor_rc"] = stop_node(mon)
         if rec is not None and rec.poll() is None:
             stop_node(rec)
