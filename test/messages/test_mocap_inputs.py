@@ -66,3 +66,25 @@ def test_a_decoder_named_as_module_function_is_used(monkeypatch: pytest.MonkeyPa
         load_decoder("x/msg/Y", "lab_decoders_for_test:absent")
     with pytest.raises(DecoderError, match="no decoder for 'qualisys_driver/msg/Markers'"):
         load_decoder("qualisys_driver/msg/Markers")
+
+
+def test_a_decoder_registered_as_an_entry_point_is_found_by_message_type(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Another package registers its decoder once (entry-point group sts_monitor.mocap_decoders)."""
+    from importlib.metadata import EntryPoint
+
+    import sts_monitor.messages.mocap_inputs as mi
+
+    mod = ModuleType("lab_plugin_for_test")
+
+    def decode(msg: object) -> MarkerFrame:
+        return MarkerFrame(2, "lab", ("Y",), np.zeros((1, 3)), np.ones(1, dtype=bool))
+
+    mod.decode = decode
+    monkeypatch.setitem(sys.modules, "lab_plugin_for_test", mod)
+    eps = [EntryPoint("qualisys_driver/msg/Markers", "lab_plugin_for_test:decode", mi.ENTRY_POINT_GROUP),
+           EntryPoint("broken_driver/msg/Markers", "no_such_module_here:decode", mi.ENTRY_POINT_GROUP)]
+    monkeypatch.setattr(mi, "entry_points", lambda group: [e for e in eps if e.group == group])
+    assert mi.load_decoder("qualisys_driver/msg/Markers") is decode
+    with pytest.raises(DecoderError, match="no_such_module_here:decode"):
+        mi.load_decoder("broken_driver/msg/Markers")
+    assert mi.load_decoder("vicon_bridge/msg/Markers") is BUILT_IN["vicon_bridge/msg/Markers"]
