@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from sts_monitor.commands.fit import add_session_arguments, session_options
+from sts_monitor.commands.fit import add_session_arguments, session_options, slope_options
 from sts_monitor.errors import CommandError
 
 
@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     if 1.0 not in dilations:
         dilations = (1.0, *dilations)
     settings = LeaveOneOutSettings(basins=basins, dilations=dilations, max_order=args.max_order,
-                                   lqr_starts=args.lqr_starts, workers=args.workers)
+                                   lqr_starts=args.lqr_starts, workers=args.workers, slope=slope_options(args))
     session = session_options(args) if args.fit_dir is None else None
     loo = run_leave_one_out(args.out, settings, fit_dir=args.fit_dir, session=session, subjects=args.subject,
                             progress=not args.quiet)

@@ -13,14 +13,16 @@ segmented, normalised trials, which ``sts-monitor evaluate --fit-dir`` reuses),
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sts_monitor.core.vocabulary import CONTROLLERS
+from sts_monitor.core.vocabulary import CONTROLLERS, IB_SLOPES
 from sts_monitor.errors import CommandError
 
 if TYPE_CHECKING:
     from sts_monitor.io.calibration_session import SessionOptions
+    from sts_monitor.io.ib_slope_choice import SlopeOptions
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fit`` subcommand."""
@@ -61,8 +63,39 @@ def add_session_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--anthropometrics", choices=("deleva", "winter", "pavol"), default="deleva",
                    help="segment table (default de Leva 1996)")
     p.add_argument("--max-gap", type=float, default=None, help="longest marker gap to fill [s] (default 0.25)")
+    p.add_argument("--foot-origin", type=foot_origin, default=None, metavar="X,Z",
+                   help="lab x,z [m] of the ball of the foot: the basin origin of trials without a toe marker "
+                        "(default: each trial's TRIAL_START label foot.mtp_x_m; needed for a CoM-only session "
+                        "whose bags do not carry it)")
+    p.add_argument("--ib-slope", choices=IB_SLOPES, default="paper",
+                   help="Input Bounds slope: paper (Definition 2.2, default), band (narrowest enclosing band, "
+                        "not biased by feedback), prior (the population prior of the 33 published controllers "
+                        "scaled to the subject's mass, offsets from the trials; for 4-10 trials; needs --reference-dir)")
+    p.add_argument("--reference-dir", type=Path, default=None,
+                   help="the published sts_sb reference data (Holmes et al. 2020, doi 10.7302/mhjr-k798), "
+                        "for --ib-slope prior")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2, both cores)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def foot_origin(text: str) -> tuple[float, float]:
+    """``X,Z`` [m] → (x, z); an argparse type."""
+    try:
+        x, z = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Z in metres, got {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(z)):
+        raise argparse.ArgumentTypeError(f"expected finite X,Z in metres, got {text!r}")
+    return x, z
+
+
+def slope_options(args: argparse.Namespace) -> SlopeOptions:
+    """The :class:`~sts_monitor.io.ib_slope_choice.SlopeOptions` of ``--ib-slope`` and ``--reference-dir``."""
+    from sts_monitor.io.ib_slope_choice import SlopeOptions
+
+    if args.ib_slope == "prior" and args.reference_dir is None:
+        raise CommandError("--ib-slope prior needs --reference-dir (the sts_sb reference data)")
+    return SlopeOptions(args.ib_slope, args.reference_dir)
 
 
 def session_options(args: argparse.Namespace) -> SessionOptions:
@@ -71,7 +104,8 @@ def session_options(args: argparse.Namespace) -> SessionOptions:
 
     return SessionOptions(bags=tuple(args.bags), labels=args.labels, subjects=args.subjects,
                           com_source=args.com_source, com_model=args.com_model, anthropometrics=args.anthropometrics,
-                          max_gap=args.max_gap, workers=int(args.workers), progress=not args.quiet)
+                          max_gap=args.max_gap, foot_origin=args.foot_origin, workers=int(args.workers),
+                          progress=not args.quiet)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -85,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     rep = fit_session(session_options(args), args.out,
                       FitOptions(basins=basins, max_order=float(args.max_order), maps=not args.no_maps,
                                  workers=args.workers, progress=not args.quiet, online=args.online,
-                                 monitor_params=args.params, com_params=args.com_params))
+                                 monitor_params=args.params, com_params=args.com_params, slope=slope_options(args)))
     data, lines, written = rep.data, rep.lines, rep.written
     short = lines[: 3 + len(written) + 8] if len(data.skipped) > 20 else lines[: len(lines) - len(data.notes) - 1]
     print("\n".join(short))

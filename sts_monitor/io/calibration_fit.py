@@ -29,6 +29,7 @@ from sts_monitor.core.calibration.subject_fit import FittedSubject, SubjectFit, 
 from sts_monitor.core.profile import SubjectProfile
 from sts_monitor.core.vocabulary import CONTROLLERS
 from sts_monitor.io.calibration_session import SessionData, SessionOptions, load_session
+from sts_monitor.io.ib_slope_choice import SlopeOptions, prior_slopes
 from sts_monitor.io.profile import save_profile
 from sts_monitor.io.trial_file import save_trials
 
@@ -48,6 +49,7 @@ class FitOptions:
     online: bool = False  # replay the calibration trials through the live monitor (online calibration)
     monitor_params: Path | None = None  # balance_monitor parameter YAML of that replay (default: the package's)
     com_params: Path | None = None  # com_estimator parameter YAML of that replay (default: the package's)
+    slope: SlopeOptions = SlopeOptions()  # the Input Bounds slope (Definition 2.2 by default)
 
 
 @dataclass
@@ -91,10 +93,13 @@ def _fit_tasks(data: SessionData, out: Path, options: FitOptions, session: Sessi
     for sub, groups in sorted(by_subject.items()):
         prov = {"software": f"sts_monitor {sts_monitor.__version__}", "created": created, "bags": data.bags,
                 "com_source": session.com_source, "com_model": f"{session.com_model}/{session.anthropometrics}",
-                "max_order": options.max_order,
+                "max_order": options.max_order, "ib_slope": options.slope.ib_slope,
+                "foot_origin": sorted({t.origin_source for g in groups.values() for t in g.trials}),
                 "skipped": [s for s in data.skipped if sub in s]}
+        priors = prior_slopes(options.slope, [(sub, st, data.subjects[sub].mass_kg) for st in groups])
         tasks.append(SubjectFit(sub, groups, data.subjects[sub], options.basins, float(options.max_order),
-                                options.maps, prov, settings))
+                                options.maps, prov, settings, options.slope.ib_slope,
+                                {st: k for (_, st), k in priors.items()}))
         save_trials(out / f"{sub}_trials.npz", groups)
     return tasks
 
@@ -152,8 +157,10 @@ def fit_session(session: SessionOptions, out: Path, options: FitOptions) -> FitR
     out.mkdir(parents=True, exist_ok=True)
     tasks = _fit_tasks(data, out, options, session)
     written = []
+    support: list[str] = []
     for fitted in _fit_all(tasks, options, t0):
         data.skipped.extend(fitted.problems)
+        support.extend(fitted.support)
         if fitted.profile.strategies:
             prof = _online(fitted.profile, data, options) if options.online else fitted.profile
             written.append(save_profile(prof, out / f"{fitted.subject}.npz"))
@@ -167,6 +174,10 @@ def fit_session(session: SessionOptions, out: Path, options: FitOptions) -> FitR
     lines += [f"  {p}" for p in written]
     if seg["summary"]:
         lines.append(segmentation_text(seg).rstrip())
+    lines.append("basin origin: " + "; ".join(sorted({t.origin_source for g in data.groups.values()
+                                                       for t in g.trials})))
+    lines.append(f"what the trials support (Input Bounds slope: {options.slope.ib_slope}):")
+    lines += [f"  {s}" for s in support]
     lines.append(f"skipped / problems ({len(data.skipped)}):")
     lines += [f"  - {s}" for s in data.skipped]
     lines.append(f"notes ({len(data.notes)}):")

@@ -41,6 +41,7 @@ class SessionOptions:
     com_model: str = "holmes3"  # segment model of the marker CoM (Holmes 2020 §2.1.2) | penacabra5
     anthropometrics: str = "deleva"  # segment table: deleva | winter | pavol
     max_gap: float | None = None  # longest marker gap to fill [s] (default 0.25)
+    foot_origin: tuple[float, float] | None = None  # lab (x, z) of the ball of the foot [m], for trials without a toe marker
     workers: int = 2  # processes
     progress: bool = False  # progress on stderr
 
@@ -83,14 +84,19 @@ def _check(options: SessionOptions) -> None:
                                       "with --com-model penacabra5, whose segment CoMs are midpoints")
 
 
-def _inputs_by_subject(trials: list[RawTrial], csv_labels: dict[str, TrialLabels], com_source: str,
+def _inputs_by_subject(trials: list[RawTrial], csv_labels: dict[str, TrialLabels], options: SessionOptions,
                        data: SessionData) -> dict[str, list[TrialInput]]:
-    """The labelled trials per subject; unlabelled ones and (with markers as CoM source) those without markers are skipped."""
+    """The labelled trials per subject; unlabelled ones and (with markers as CoM source) those without markers are skipped.
+
+    The basin origin of a trial without a toe marker is ``options.foot_origin`` when given, else its
+    TRIAL_START label ``foot.mtp_x_m`` (:func:`~sts_monitor.io.session_reader.trial_input`).
+    """
+    com_source = options.com_source
     per_subject: dict[str, list[TrialInput]] = {}
     for raw in trials:
         data.n_trials += 1
         try:
-            ti = trial_input(raw, csv_labels.get(raw.trial_id))
+            ti = trial_input(raw, csv_labels.get(raw.trial_id), options.foot_origin)
         except LabelError as exc:
             data.skipped.append(str(exc))
             continue
@@ -169,7 +175,7 @@ def load_session(options: SessionOptions) -> SessionData:
     params = subject_parameters(session.trials)
     for sub, d in read_subject_file(options.subjects).items():
         params.setdefault(sub, {}).update(d)
-    per_subject = _inputs_by_subject(session.trials, csv_labels, options.com_source, data)
+    per_subject = _inputs_by_subject(session.trials, csv_labels, options, data)
     data.inputs = per_subject
     tasks = _preparation_tasks(per_subject, params, options, data)
     t1 = time.perf_counter()

@@ -22,6 +22,7 @@ from sts_monitor.core.calibration.leave_one_out import EvalTrial, TrialResult, e
 from sts_monitor.core.calibration.tallies import as_json, as_text, tallies
 from sts_monitor.errors import StsMonitorError
 from sts_monitor.io.calibration_session import SessionOptions, load_session
+from sts_monitor.io.ib_slope_choice import SlopeOptions, prior_slopes
 from sts_monitor.io.trial_file import groups_from_fit_dir
 
 EvalGroup = tuple[list[EvalTrial], float]
@@ -41,6 +42,7 @@ class LeaveOneOutSettings:
     max_order: float = 200.0  # zonotope order bound
     lqr_starts: int = 3  # starting points of the LQR weight search
     workers: int = 2
+    slope: SlopeOptions = SlopeOptions()  # the Input Bounds slope (Definition 2.2 by default)
 
 
 @dataclass
@@ -106,8 +108,10 @@ def run_leave_one_out(out: Path, settings: LeaveOneOutSettings, fit_dir: Path | 
     if not groups:
         raise EvaluationInputError("nothing to evaluate: no segmented trials")
     t1 = time.perf_counter()
+    priors = prior_slopes(settings.slope, [(tr[0].subject, tr[0].strategy, mass) for tr, mass in groups if tr])
     evals = evaluate_all(groups, workers=max(1, settings.workers), progress=progress, basin_types=settings.basins,
-                         dilations=settings.dilations, max_order=settings.max_order, lqr_starts=settings.lqr_starts)
+                         dilations=settings.dilations, max_order=settings.max_order, lqr_starts=settings.lqr_starts,
+                         ib_slope=settings.slope.ib_slope, prior_slopes=priors)
     timing["loo_s"] = time.perf_counter() - t1
     timing["loo_cpu_s"] = sum(e.cpu_seconds for e in evals)
     timing["total_s"] = time.perf_counter() - t0
@@ -123,7 +127,8 @@ def run_leave_one_out(out: Path, settings: LeaveOneOutSettings, fit_dir: Path | 
     js = {"tallies": as_json(t), "n_trials": n_trials, "n_groups": len(groups), "source": source,
           "timing_s": {k: round(v, 2) for k, v in timing.items()}, "workers": settings.workers,
           "gauges": {"checked_steps": n_g, "lp_solved": n_lp}, "skipped": skipped,
-          "settings": {"basins": settings.basins, "dilations": settings.dilations, "max_order": settings.max_order}}
+          "settings": {"basins": settings.basins, "dilations": settings.dilations, "max_order": settings.max_order,
+                       "ib_slope": settings.slope.ib_slope}}
     (out / "tallies.txt").write_text(text)
     (out / "tallies.json").write_text(json.dumps(js, indent=1))
     write_predictions(out / "predictions.csv", results)

@@ -15,13 +15,19 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sts_monitor.core.balance_map.query import BalanceMap
+from sts_monitor.core.basin.stability_basin import StabilityBasin
+from sts_monitor.core.calibration.fit_checks import check_training_trials, what_can_be_estimated
+from sts_monitor.core.calibration.leave_one_out import eval_trial
 from sts_monitor.core.calibration.map_fit import fit_maps, mean_foot
-from sts_monitor.core.calibration.pipeline import FitSettings, FittedBasins, GroupResult, fit_basins
+from sts_monitor.core.calibration.pipeline import FitSettings, FittedBasins, GroupResult, PreparedTrial, fit_basins
 from sts_monitor.core.calibration.subject_preparation import SubjectParameters
 from sts_monitor.core.profile import FootGeometry, StrategyProfile, SubjectProfile
 from sts_monitor.errors import StsMonitorError
+
+FloatArray = NDArray[np.float64]
 
 
 @dataclass
@@ -36,6 +42,8 @@ class SubjectFit:
     maps: bool  # also fit the Pai-Patton maps
     provenance: dict[str, Any] = field(default_factory=dict)  # filled in: strategies, problems
     map_settings: Mapping[str, Any] = field(default_factory=dict)  # config/pai_patton_default.yaml
+    ib_slope: str = "paper"  # Input Bounds slope (FitSettings.ib_slope)
+    prior_slopes: Mapping[str, FloatArray] = field(default_factory=dict)  # per strategy, with ib_slope "prior"
 
 
 @dataclass
@@ -45,20 +53,29 @@ class FittedSubject:
     subject: str
     profile: SubjectProfile
     problems: list[str]
+    support: list[str] = field(default_factory=list)  # what the trials support, and each basin's training check
 
 
-def _strategy_profile(task: SubjectFit, st: str, g: GroupResult, problems: list[str]) -> StrategyProfile | None:
+def _strategy_profile(task: SubjectFit, st: str, g: GroupResult, problems: list[str],
+                      support: list[str]) -> StrategyProfile | None:
     """Basins of one strategy's successes with its template; None (and a problem) when no basin could be
     fitted or the strategy has no template."""
     succ = [t for t in g.trials if t.success]
+    where = f"subject {task.subject} strategy {st}"
+    support.extend(f"{where}: {line.strip()}" for line in what_can_be_estimated(len(succ)))
     try:
         fb: FittedBasins = fit_basins(succ, task.params.mass_kg,
-                                      FitSettings(max_order=task.max_order, controllers=task.basins))
+                                      FitSettings(max_order=task.max_order, controllers=task.basins,
+                                                  ib_slope=task.ib_slope, prior_slope=task.prior_slopes.get(st)))
     except StsMonitorError as exc:
-        problems.append(f"subject {task.subject} strategy {st}: no basins ({exc})")
+        problems.append(f"{where}: no basins ({exc})")
         return None
     for name, err in fb.info.get("errors", {}).items():
-        problems.append(f"subject {task.subject} strategy {st}: the {name} basin failed ({err})")
+        problems.append(f"{where}: the {name} basin failed ({err})")
+    basins = _usable_basins(fb, succ, where, problems, support)
+    if not basins:
+        problems.append(f"{where}: no usable basin")
+        return None
     if g.template is None:
         problems.append(f"subject {task.subject} strategy {st}: no segmentation template")
         return None
@@ -66,7 +83,24 @@ def _strategy_profile(task: SubjectFit, st: str, g: GroupResult, problems: list[
         "trials": [t.trial_id for t in g.trials], "successes": [t.trial_id for t in succ],
         "segments": {t.trial_id: [round(t.segment.start, 5), round(t.segment.T, 5)] for t in g.trials if t.segment},
         "lqr_q": fb.info.get("lqr_q"), "lqr_r": fb.info.get("lqr_r")}
-    return StrategyProfile(strategy=st, template=g.template, basins=dict(fb.basins), n_trials=len(succ))
+    return StrategyProfile(strategy=st, template=g.template, basins=basins, n_trials=len(succ))
+
+
+def _usable_basins(fb: FittedBasins, succ: list[PreparedTrial], where: str, problems: list[str],
+                   support: list[str]) -> dict[str, StabilityBasin]:
+    """The basins that hold their own training trials (Holmes 2020 §2.5.3's check, the one ``evaluate``
+    runs) and are not metres wide; a degenerate one is a problem and is left out of the profile."""
+    checks = check_training_trials(dict(fb.basins), [eval_trial(t) for t in succ])
+    usable = {}
+    for name, basin in fb.basins.items():
+        chk = checks[name]
+        support.append(f"{where}: {chk.describe()}")
+        if chk.degenerate:
+            problems.append(f"{where}: the {name} basin is degenerate and NOT written to the profile "
+                            f"({chk.describe()})")
+        else:
+            usable[name] = basin
+    return usable
 
 
 def _maps_and_foot(task: SubjectFit, problems: list[str]) -> tuple[dict[str, BalanceMap], FootGeometry]:
@@ -91,9 +125,10 @@ def _maps_and_foot(task: SubjectFit, problems: list[str]) -> tuple[dict[str, Bal
 def fit_subject(task: SubjectFit) -> FittedSubject:
     """The profile of one subject (runs in a worker); see the module docstring."""
     problems: list[str] = []
+    support: list[str] = []
     strategies = {}
     for st, g in sorted(task.groups.items()):
-        sp = _strategy_profile(task, st, g, problems)
+        sp = _strategy_profile(task, st, g, problems, support)
         if sp is not None:
             strategies[st] = sp
     map_dict, foot = _maps_and_foot(task, problems)
@@ -104,4 +139,4 @@ def fit_subject(task: SubjectFit) -> FittedSubject:
     prof = SubjectProfile(subject=task.subject, mass_kg=task.params.mass_kg, height_m=task.params.height_m,
                           sex=task.params.sex, foot=foot, origin_lab=(float(origin[0]), float(origin[1])),
                           strategies=strategies, maps=map_dict, provenance=task.provenance)
-    return FittedSubject(task.subject, prof, problems)
+    return FittedSubject(task.subject, prof, problems, support)
