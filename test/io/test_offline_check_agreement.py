@@ -16,11 +16,7 @@ import pytest
 from sts_monitor.cli import main
 from sts_monitor.core.calibration.leave_one_out import _check
 from sts_monitor.io.profile import load_profile
-
-try:  # where the trial files are read since the thin-commands refactor, and before it
-    from sts_monitor.io.trial_file import groups_from_fit_dir
-except ImportError:
-    from sts_monitor.commands.evaluate import groups_from_fit_dir
+from sts_monitor.io.trial_file import groups_from_fit_dir
 
 
 @pytest.fixture(scope="module")
