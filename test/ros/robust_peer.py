@@ -122,8 +122,9 @@ def main() -> None:
         send(markers(t))
     marks["after_restart"] = t
     t += dt
-    pub_c.publish(com(t + 10 * NS))  # an inf velocity straight on /sts/com
-    marks["inf_com"] = t + 10 * NS
+    t += dt
+    pub_c.publish(com(t))  # an inf velocity straight on /sts/com (on the stream's timeline: judged UNKNOWN)
+    marks["inf_com"] = t
     wait_for(marks["inf_com"])  # the pipeline may lag on a loaded machine: let it catch up before the burst
     t += 20 * NS
     t0_burst = time.monotonic()

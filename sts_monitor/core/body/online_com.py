@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sts_monitor.core.stamps import StampTimeline, StampVerdict
 from sts_monitor.errors import StsMonitorError
 
 FloatArray = NDArray[np.float64]
@@ -68,8 +69,8 @@ class SampleStatus(enum.IntEnum):
     WARMING_UP = 1    # accepted, window not yet full: estimate invalid
     BRIDGED = 2       # accepted with hidden markers or missing frames bridged: estimate valid
     GAP = 3           # accepted after a gap longer than max_gap: window restarted, invalid
-    DROPPED_STAMP = 4  # duplicate or slightly out-of-order stamp: ignored
-    RESTARTED = 5     # stamp jumped back by more than restart_jump: treated as a new session
+    DROPPED_STAMP = 4  # duplicate, out-of-order or off-timeline stamp (sts_monitor.core.stamps): ignored
+    RESTARTED = 5     # stamps jumped back by more than restart_jump, confirmed: treated as a new session
     DROPPED_DATA = 6  # non-finite values or required markers missing for too long: invalid
 
 
@@ -224,6 +225,7 @@ class OnlineComEstimator:
         self._head = 0
         self._count = 0
         self._last_ns: int | None = None
+        self._timeline = StampTimeline(max(1, self.restart_jump_ns))  # the stream clock: one stray stamp is dropped
         self._last_pos: FloatArray | None = None
         self._markers: dict[str, FloatArray] = {}
         self._offsets: dict[str, FloatArray] = {}
@@ -246,15 +248,13 @@ class OnlineComEstimator:
 
     # -- inputs ----------------------------------------------------------------------------
     def _check_stamp(self, stamp_ns: int) -> SampleStatus | None:
-        if self._last_ns is None:
+        verdict = self._timeline.check(stamp_ns)
+        if verdict is StampVerdict.RESTART:
+            self.reset()
+            return SampleStatus.RESTARTED
+        if verdict is StampVerdict.ACCEPT or verdict is StampVerdict.RESUME:
             return None
-        d = stamp_ns - self._last_ns
-        if d <= 0:
-            if -d > self.restart_jump_ns:
-                self.reset()
-                return SampleStatus.RESTARTED
-            return SampleStatus.DROPPED_STAMP
-        return None
+        return SampleStatus.DROPPED_STAMP
 
     def update_com(self, stamp_ns: int, com: FloatArray, bridged: bool = False) -> ComEstimate:
         """Feed one CoM position (x, y) [m] at ``stamp_ns``; returns the filtered state."""
@@ -262,7 +262,10 @@ class OnlineComEstimator:
         st = self._check_stamp(stamp_ns)
         if st is SampleStatus.DROPPED_STAMP:
             return self._invalid(stamp_ns, st)
-        restarted = st is SampleStatus.RESTARTED
+        return self._filter(stamp_ns, com, bridged, st is SampleStatus.RESTARTED)
+
+    def _filter(self, stamp_ns: int, com: FloatArray, bridged: bool, restarted: bool) -> ComEstimate:
+        """One CoM position whose stamp :meth:`_check_stamp` has accepted, through the filter."""
         p = np.asarray(com, dtype=np.float64)
         if p.shape != (2,) or not np.all(np.isfinite(p)):
             return self._invalid(stamp_ns, SampleStatus.DROPPED_DATA)
@@ -341,10 +344,10 @@ class OnlineComEstimator:
                 self._offsets[name] = pts[name] - pts[prox]
         com = self.model.com(pts)
         if st is SampleStatus.RESTARTED:
-            est = self.update_com(stamp_ns, com, bridged)
+            est = self._filter(stamp_ns, com, bridged, False)
             return ComEstimate(est.stamp_ns, est.position, est.velocity, est.acceleration, est.valid,
                                SampleStatus.RESTARTED, est.lag)
-        return self.update_com(stamp_ns, com, bridged)
+        return self._filter(stamp_ns, com, bridged, False)
 
     @property
     def measured_rate_hz(self) -> float:

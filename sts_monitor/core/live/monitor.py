@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.errors import BasinError
 from sts_monitor.core.basin.stability_basin import DEFAULT_LIVE_ORDER, LiveBasin
+from sts_monitor.core.live.input_guard import GuardParams, InputGuard
 from sts_monitor.core.live.risk import RiskAssessor, RiskOutput, RiskParams, exit_direction, failure_mode, lead_time
 from sts_monitor.core.profile import SubjectProfile
 from sts_monitor.core.live.segmentation_stream import SegmentationStream
@@ -72,7 +73,8 @@ class MonitorConfig:
     pert_threshold_n: float = 10.0    # cable force above its running baseline that marks a pull
     pert_baseline_tau_s: float = 1.0
     max_invalid_s: float = 0.5        # a longer run of invalid samples abandons the trial
-    restart_jump_s: float = 1.0
+    restart_jump_s: float = 1.0       # a CoM stamp this far from the stream clock is off its timeline
+    guard: GuardParams = field(default_factory=GuardParams)  # input checks (core/live/input_guard.py)
     segmentation_lag_s: float = 0.12  # the segmentation runs on a copy smoothed to this total lag
     online_calibration: bool = False  # use the profile's online calibration (basin dilation) when it has one
     dilation_scale: float = 1.0       # share a of the online dilation used (set k: 1 + a (d_k - 1)) ...
@@ -164,6 +166,7 @@ class BalanceMonitor:
                  config: MonitorConfig | None = None) -> None:
         self.config = config or MonitorConfig()
         self.counters: Counter[str] = Counter()
+        self.guard = InputGuard(self.config.restart_jump_s, self.config.guard, self.counters)
         self.profile: SubjectProfile | None = None
         self.strategy = strategy
         self._basin: LiveBasin | None = None
@@ -256,7 +259,6 @@ class BalanceMonitor:
         return basin, seg
 
     def _reset_stream(self) -> None:
-        self._last_ns: int | None = None
         self._last_valid_ns: int | None = None
         self._side.clear()
         self._watermark = -(2 ** 62)
@@ -300,6 +302,7 @@ class BalanceMonitor:
             detail = f"trial abandoned while rising: {cause}"
         out_events.append(EventSample(stamp_ns, self.trial_id, int(EventKind.TRIAL_END), NAN, detail))
         self._reset_trial_outputs()
+        self.guard.seated.require(f"the last trial was closed ({cause})", unless_seated=True)
 
     def _apply_trial_starts(self, t_eff: int, out_events: list[EventSample]) -> None:
         limit = t_eff - int(self.config.side_delay_s * 1e9)
@@ -311,16 +314,17 @@ class BalanceMonitor:
             self.trial_id = self._coming_trial_id()
 
 
-    def reset(self) -> None:
-        """Forget the stream (a restarted bag or a new session); keeps the profile."""
+    def reset(self, cause: str = "a reset") -> None:
+        """Forget the stream (a restarted bag or a new session); keeps the profile. UNKNOWN until the
+        subject is seen seated again (:mod:`~sts_monitor.core.live.input_guard`)."""
         self._reset_stream()
         self._reset_trial_outputs()
         self.risk.reset()
+        self.guard.reset(cause)
 
     # -- side channels ---------------------------------------------------------------------
     def _side_in(self, stamp_ns: int, kind: str, value: float) -> None:
-        if not math.isfinite(value):
-            self.counters[f"invalid_{kind}"] += 1
+        if not self.guard.admit_side(kind, stamp_ns, value, None if self.profile is None else self.profile.origin_lab[0]):
             return
         if stamp_ns <= self._watermark:
             self.counters["late_side"] += 1
@@ -351,6 +355,7 @@ class BalanceMonitor:
         self._side_seq += 1
         self._trial_starts.append((int(stamp_ns), self._side_seq, str(trial_id)))
         self._trial_starts.sort()
+        del self._trial_starts[self.config.guard.max_trial_starts:]  # starts stamped far ahead: keep the earliest
 
     def _apply_side(self, stamp_ns: int, kind: str, value: float, events: list[Event]) -> None:
         if kind == "seat":
@@ -399,14 +404,14 @@ class BalanceMonitor:
         stamp_ns = int(stamp_ns)
         c = self.config
         self.counters["received"] += 1
-        if self._last_ns is not None and stamp_ns <= self._last_ns:
-            if self._last_ns - stamp_ns > int(c.restart_jump_s * 1e9):
-                self.counters["restarts"] += 1
-                self.reset()
-            else:
-                self.counters["dropped_stamp"] += 1
-                return MonitorOutput(None)
-        self._last_ns = stamp_ns
+        gate = self.guard.admit(stamp_ns, position, velocity, acceleration, valid, filter_lag, self.profile, self.segmenter)
+        if gate.drop:  # a duplicate, or a stamp off the stream's timeline (core/stamps.py): counted
+            return MonitorOutput(None)
+        if gate.restart:  # the stamps jumped back and went on: the open trial ends, a new stream starts
+            if self._last_valid_ns is not None:
+                self._close_trial(self._last_valid_ns, "the stream restarted", self._pending)
+            self.reset("the stream restarted (its stamps jumped back)")
+        filter_lag = gate.filter_lag
         lag = filter_lag if math.isfinite(filter_lag) and 0 <= filter_lag < 1.0 else 0.0
         t_judged = stamp_ns - int(round(lag * 1e9))  # the state of this sample is that of t_judged
         stream = self._stream
@@ -433,6 +438,8 @@ class BalanceMonitor:
         elif subject and subject != self.subject:
             why = f"data of subject {subject!r} but the profile is for {self.subject!r}"
             self.counters["subject_mismatch"] += 1
+        elif gate.why:  # implausible (core/live/input_guard.py): counted there
+            why = gate.why
         else:
             try:
                 p = (float(position[0]), float(position[1]))
@@ -590,6 +597,7 @@ class BalanceMonitor:
 
     def _emit(self, stamp_ns: int, r: RiskOutput, phase: Phase, pct: float, T: float, x: FloatArray | None, beta: float,
               k: int, mp: tuple | None, lt: float, events: list[EventSample], trial_id: str | None = None) -> MonitorOutput:
+        r, lt = self.guard.gate(r, lt, self.risk)  # UNKNOWN until seen seated after a reset or a doubt
         tid = self.trial_id if trial_id is None else trial_id
         xs = (NAN, NAN, NAN, NAN) if x is None else (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
         m = mp if mp is not None else (NAN, NAN, NAN, NAN, NAN, NAN, False)

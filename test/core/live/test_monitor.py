@@ -85,8 +85,14 @@ def test_online_com_stamps_duplicates_and_restart() -> None:
     assert est.update_com(T0 + 9 * 10_000_000, np.array([0.0, 9.0])).status is SampleStatus.DROPPED_STAMP
     assert est.update_com(T0 + 8 * 10_000_000, np.array([0.0, 8.0])).status is SampleStatus.DROPPED_STAMP
     assert est.update_com(T0 + 10 * 10_000_000, np.array([np.nan, 1.0])).status is SampleStatus.DROPPED_DATA
-    r = est.update_com(T0 - 10 * NS, np.array([0.0, 0.0]))
-    assert r.status is SampleStatus.RESTARTED and not r.valid
+    # one stray stamp, ahead or back by more than restart_jump_s, is dropped and the stream goes on
+    assert est.update_com(T0 + 100 * NS, np.array([0.0, 1.0])).status is SampleStatus.DROPPED_STAMP
+    assert est.update_com(T0 - 3 * NS, np.array([0.0, 1.0])).status is SampleStatus.DROPPED_STAMP
+    assert est.update_com(T0 + 11 * 10_000_000, np.array([0.0, 11.0])).status is not SampleStatus.DROPPED_STAMP
+    # five samples that follow one another well behind the clock: a restarted stream
+    back = [est.update_com(T0 - 3 * NS + i * 10_000_000, np.array([0.0, 0.0])) for i in range(5)]
+    assert [r.status for r in back[:4]] == [SampleStatus.DROPPED_STAMP] * 4
+    assert back[4].status is SampleStatus.RESTARTED and not back[4].valid
 
 
 def run(mon: BalanceMonitor, trial, cable: bool = True, subject: str = "S99", frame: str = "world",
@@ -119,7 +125,10 @@ def test_duration_estimate_converges_and_nominal_stays_inside(scale: float) -> N
     assert max(s.basin_gauge for s in rising) < 1.0
     kinds = [e.kind for o in outs for e in o.events]
     assert kinds[:3] == [EventKind.ONSET, EventKind.SEAT_OFF, EventKind.STANDING]
-    assert all(o.state.risk_level == RiskLevel.OK for o in outs[10:])
+    # UNKNOWN until the subject has been seen seated and still for seen_seated_s (0.1 s), then OK throughout
+    seen = int(0.1 * 480)
+    assert all(o.state.risk_level == RiskLevel.UNKNOWN for o in outs[:seen])
+    assert all(o.state.risk_level == RiskLevel.OK for o in outs[seen + 1:])
 
 
 def test_duration_freezes_at_the_perturbation_and_exit_direction() -> None:
@@ -194,7 +203,15 @@ def test_time_jumping_back_restarts_the_stream() -> None:
     def strip(outs):
         return [(a.stamp_ns, a.level, a.previous_level, a.predicted_failure, a.reason)
                 for o in outs if (a := o.alert) is not None]
-    assert strip(first)[1:] == strip(again)[1:] and len(strip(first)) >= 3
+    # the replay restarts after restart_confirm (5) samples that follow one another behind the clock:
+    # the first 4 are dropped, the restart is published as an alert to UNKNOWN, and the judgement
+    # comes back only once the subject is seen seated (seen_seated_s after the restart), then the
+    # same alerts as the first play
+    assert mon.counters["stamp_jump"] == 4
+    a0 = strip(again)[0]
+    assert a0[1] == RiskLevel.UNKNOWN and a0[2] == RiskLevel.OK  # the restart is alerted (it was standing, OK)
+    assert strip(again)[1][4] == "seated" and strip(again)[1][0] > strip(first)[0][0]
+    assert strip(first)[1:] == strip(again)[2:] and len(strip(first)) >= 3
 
 
 def test_risk_hysteresis_does_not_chatter() -> None:
