@@ -295,6 +295,23 @@ class BagReader:
             counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
         return counts
 
+    def _read(self, conns: list[Any]) -> Iterator[tuple[Any, int, bytes]]:
+        """The reader's messages; a damaged file (a bad chunk, a bit flip, a truncated file: rosbags
+        raises zstd, lz4, struct or its own errors) is a :class:`BagError` naming the bag and where."""
+        assert self._reader is not None, "BagReader is not open"
+        it = self._reader.messages(connections=conns)
+        last = None
+        while True:
+            try:
+                conn, stamp, data = next(it)
+            except StopIteration:
+                return
+            except Exception as exc:
+                where = "before its first message" if last is None else f"after the message at {last} ns"
+                raise BagError(f"The bag {self.path} is damaged {where}: {type(exc).__name__}: {exc}") from exc
+            last = stamp
+            yield conn, stamp, data
+
     def messages(self, topics: Iterable[str] | None = None, raw: bool = False) -> Iterator[tuple[str, str, int, Any]]:
         """Yield ``(topic, msgtype, stamp_ns, msg)`` in bag time order (``msg`` is bytes if ``raw``).
 
@@ -309,7 +326,7 @@ class BagReader:
                 raise BagError(f"The bag {self.path} lacks the topic(s): {', '.join(missing)}")
             conns = [c for c in conns if c.topic in wanted]
         store = get_typestore()
-        for conn, stamp, data in self._reader.messages(connections=conns):
+        for conn, stamp, data in self._read(conns):
             if raw:
                 yield conn.topic, conn.msgtype, stamp, bytes(data)
                 continue

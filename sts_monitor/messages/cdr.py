@@ -23,6 +23,8 @@ import struct
 from typing import Any, NamedTuple
 
 from sts_monitor.core.live.monitor import BalanceSample
+from sts_monitor.messages.errors import CdrError
+from sts_monitor.messages.validation import MAX_COM_STATE_BYTES, MAX_MARKER_SET_BYTES, check_buffer, check_marker_count
 
 _HDR = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
@@ -32,8 +34,6 @@ _D = struct.Struct("<d")
 _BB = struct.Struct("<BB")
 
 
-class CdrError(ValueError):
-    """The buffer is not a little-endian classic-CDR message of the expected type."""
 
 
 def _pad(off: int, n: int) -> int:
@@ -77,7 +77,10 @@ class ComFields(NamedTuple):
 
 
 def decode_com_state(data: bytes) -> ComFields:
-    """sts_monitor_msgs/ComState from CDR bytes; raises :class:`CdrError` on anything unexpected."""
+    """sts_monitor_msgs/ComState from CDR bytes; raises :class:`CdrError` on anything unexpected and
+    :class:`~sts_monitor.messages.validation.MessageRejected` for a buffer beyond the size cap (no
+    other decoder should try it then)."""
+    check_buffer(data, MAX_COM_STATE_BYTES, "ComState")
     try:
         _check(data)
         sec, nsec = _TIME.unpack_from(data, 4)
@@ -255,7 +258,10 @@ class MarkerSetView:
 
 
 def decode_marker_set(data: bytes) -> MarkerSetView:
-    """sts_monitor_msgs/MarkerSet from CDR bytes; raises :class:`CdrError` on anything unexpected."""
+    """sts_monitor_msgs/MarkerSet from CDR bytes; raises :class:`CdrError` on anything unexpected and
+    :class:`~sts_monitor.messages.validation.MessageRejected` beyond the caps (``MAX_MARKERS``, the
+    buffer size): no other decoder should try it then (issue 13, item 11)."""
+    check_buffer(data, MAX_MARKER_SET_BYTES, "MarkerSet")
     try:
         _check(data)
         sec, nsec = _TIME.unpack_from(data, 4)
@@ -264,8 +270,7 @@ def decode_marker_set(data: bytes) -> MarkerSetView:
         off = _pad(off, 4)
         (n,) = _U32.unpack_from(data, off)
         off += 4
-        if n > 10000:
-            raise CdrError(f"MarkerSet: {n} names")
+        check_marker_count(n)
         names = []
         for _ in range(n):
             s, off = _string(data, off)
@@ -273,8 +278,7 @@ def decode_marker_set(data: bytes) -> MarkerSetView:
         off = _pad(off, 4)
         (n_p,) = _U32.unpack_from(data, off)
         off += 4
-        if n_p > 10000:
-            raise CdrError(f"MarkerSet: {n_p} positions")
+        check_marker_count(n_p)
         if n_p:
             off = _pad(off, 8)
         flat = struct.unpack_from(f"<{3 * n_p}d", data, off)

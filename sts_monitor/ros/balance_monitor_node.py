@@ -35,14 +35,15 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
 from sts_monitor.core.live.monitor import BalanceMonitor
 from sts_monitor.errors import StsMonitorError
-from sts_monitor.messages.cdr import CdrError, ComFields, decode_com_state, decode_marker_set, encode_balance_state, set_latency
-from sts_monitor.messages.conversions import alert_fields, event_fields, fill_rclpy, split_ns, stamp_ns
+from sts_monitor.messages.cdr import encode_balance_state, set_latency
+from sts_monitor.messages.conversions import alert_fields, event_fields, fill_rclpy, split_ns
 from sts_monitor.io.node_params import BALANCE_PARAMS, RENAMED, monitor_config, strategy_code
-from sts_monitor.messages.pipeline import feed_cable, feed_seat, feed_toe, feed_trial_start, judge_com_fields
+from sts_monitor.messages.pipeline import feed_trial_start
+from sts_monitor.ros_support.callback_guard import CallbackGuard
+from sts_monitor.ros_support.receive import com_to_judgement, markers_to_toe, wrench_to_monitor
 from sts_monitor.ros_support.node_common import (refuse_unknown_parameters, ALERT_QOS, lost_callbacks, DIAG_QOS, EVENT_QOS, LatencyStats, declare, diag_status, now_ns,
                                          publish_diagnostics, qos, run_node)
 from sts_monitor_msgs.msg import BalanceState, ComState, MarkerSet, RiskAlert, TrialEvent
@@ -67,6 +68,7 @@ class BalanceMonitorNode(Node):
         st_rel, st_depth = p["state_reliability"], p["state_depth"]
         period = p["diagnostics_period"]
         self.monitor = BalanceMonitor(None, strategy, cfg)
+        g = self.guard = CallbackGuard(self, self.monitor.counters)  # no callback ends the node
         self.load_message = "no profile loaded"
         if self.profile_path:
             ok, self.load_message = self._load(self.profile_path, strategy)
@@ -80,17 +82,18 @@ class BalanceMonitorNode(Node):
         self.pub_event = self.create_publisher(TrialEvent, relative(Topic.TRIAL_EVENTS), EVENT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
         q = qos(in_rel, in_depth)
-        self.create_subscription(ComState, relative(Topic.COM), self.on_com, q, raw=True,
+        self.create_subscription(ComState, relative(Topic.COM), g.wrap(self.on_com), q, raw=True,
                                  event_callbacks=lost_callbacks(self.monitor.counters))
-        self.create_subscription(WrenchStamped, relative(Topic.CABLE_FORCE), self.on_cable, q)
-        self.create_subscription(WrenchStamped, relative(Topic.SEAT_FORCE), self.on_seat, q)
+        self.create_subscription(WrenchStamped, relative(Topic.CABLE_FORCE), g.wrap(self.on_cable), q, raw=True)
+        self.create_subscription(WrenchStamped, relative(Topic.SEAT_FORCE), g.wrap(self.on_seat), q, raw=True)
         if self.use_markers:
-            self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.on_markers, q, raw=True)
+            self.create_subscription(MarkerSet, relative(Topic.MARKERS), g.wrap(self.on_markers), q, raw=True)
         if p["trial_start_topic"]:
-            self.create_subscription(TrialEvent, p["trial_start_topic"], self.on_trial_event, qos(in_rel, max(50, in_depth)))
-        self.create_service(LoadProfile, "~/load_profile", self.srv_load_profile)
-        self.create_service(SetStrategy, "~/set_strategy", self.srv_set_strategy)
-        self.create_timer(period, self.on_diagnostics)
+            self.create_subscription(TrialEvent, p["trial_start_topic"], g.wrap(self.on_trial_event),
+                                     qos(in_rel, max(50, in_depth)))
+        self.create_service(LoadProfile, "~/load_profile", g.wrap_service(self.srv_load_profile))
+        self.create_service(SetStrategy, "~/set_strategy", g.wrap_service(self.srv_set_strategy))
+        self.create_timer(period, g.wrap(self.on_diagnostics))
         self.get_logger().info(f"balance_monitor: {self.load_message}")
 
     # -- profile -----------------------------------------------------------------------------
@@ -126,47 +129,26 @@ class BalanceMonitorNode(Node):
             resp.success, resp.message = False, f"strategy refused: {exc}"
         return resp
 
-    # -- inputs ------------------------------------------------------------------------------
-    def on_cable(self, msg: WrenchStamped) -> None:
-        feed_cable(self.monitor, msg)
+    # -- inputs (raw bytes: sts_monitor.ros_support.receive, shared with bench/soak_malformed.py) --
+    def on_cable(self, data: bytes) -> None:
+        wrench_to_monitor(self.monitor, data, "cable")
 
-    def on_seat(self, msg: WrenchStamped) -> None:
-        feed_seat(self.monitor, msg)
+    def on_seat(self, data: bytes) -> None:
+        wrench_to_monitor(self.monitor, data, "seat")
 
     def on_trial_event(self, msg: TrialEvent) -> None:
         feed_trial_start(self.monitor, msg)
 
     def on_markers(self, data: bytes) -> None:
-        try:
-            msg = decode_marker_set(data)
-        except CdrError:
-            try:
-                msg = deserialize_message(data, MarkerSet)
-            except Exception:
-                self.monitor.counters["undecodable_markers"] += 1
-                return
-        feed_toe(self.monitor, msg)
+        markers_to_toe(self.monitor, data)
 
     def on_com(self, data: bytes) -> None:
         """Raw ComState bytes -> monitor -> raw BalanceState bytes (:mod:`sts_monitor.messages.cdr`; rclpy's
         deserialisation only for a buffer the fast codec does not accept)."""
         t_in = now_ns()
         self._period["com"] += 1
-        try:
-            f = decode_com_state(data)
-        except CdrError:
-            try:
-                msg = deserialize_message(data, ComState)
-            except Exception:
-                self.monitor.counters["undecodable"] += 1
-                return
-            ns = stamp_ns(msg.header)
-            p, v, a = msg.position, msg.velocity, msg.acceleration
-            f = ComFields(ns // 1_000_000_000, ns % 1_000_000_000, str(msg.header.frame_id), (p.x, p.y, p.z),
-                          (v.x, v.y, v.z), (a.x, a.y, a.z), bool(msg.valid), int(msg.source), float(msg.filter_lag),
-                          str(msg.subject))
-        out = judge_com_fields(self.monitor, f)
-        frame_out = self.monitor.config.frame_id or f.frame_id
+        out, frame = com_to_judgement(self.monitor, data)
+        frame_out = self.monitor.config.frame_id or frame
         if out.state is not None:
             sec, nsec = split_ns(out.state.stamp_ns)
             buf = encode_balance_state(out.state, sec, nsec, frame_out, 0.0)
@@ -191,7 +173,7 @@ class BalanceMonitorNode(Node):
         values = {"profile": self.profile_path or "(none)", "subject": m.subject or "(none)", "strategy": m.strategy,
                   "controller": m.config.controller, "map_model": m.config.map_model, "risk_level": m.risk.level.name, "reason": m.risk.reason,
                   "rate_hz": rate, "latency_p50_ms": p50 * 1e3, "latency_p99_ms": p99 * 1e3,
-                  "latency_max_ms": pmax * 1e3}
+                  "latency_max_ms": pmax * 1e3, "last_error": self.guard.last_error or "(none)"}
         values.update({k: int(v) for k, v in sorted(c.items())})
         if m.profile is None:
             level, text = 2, self.load_message

@@ -23,12 +23,12 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 from collections import Counter
 
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
-from sts_monitor.messages.cdr import CdrError, decode_marker_set, encode_com_state
+from sts_monitor.messages.cdr import encode_com_state
 from sts_monitor.messages.conversions import split_ns
 from sts_monitor.io.node_params import COM_PARAMS, RENAMED, com_estimator
-from sts_monitor.messages.pipeline import estimate_com
+from sts_monitor.ros_support.callback_guard import CallbackGuard
+from sts_monitor.ros_support.receive import markers_to_com
 from sts_monitor.ros_support.node_common import (refuse_unknown_parameters, DIAG_QOS, lost_callbacks, LatencyStats, declare, diag_status, now_ns, publish_diagnostics,
                                          qos, run_node)
 from sts_monitor_msgs.msg import ComState, MarkerSet
@@ -57,29 +57,23 @@ class ComEstimatorNode(Node):
         out_rel, out_depth = p["output_reliability"], p["output_depth"]
         period = p["diagnostics_period"]
         self.counters: Counter[str] = Counter()
+        self.guard = CallbackGuard(self, self.counters)  # no callback ends the node
         self.latency = LatencyStats()
         self._period_count = 0
         self._last_diag_ns = now_ns()
         self.pub = self.create_publisher(ComState, relative(Topic.COM), qos(out_rel, out_depth))
         self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
-        self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.on_markers, qos(in_rel, in_depth), raw=True,
+        self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.guard.wrap(self.on_markers), qos(in_rel, in_depth),
+                                 raw=True,
                                  event_callbacks=lost_callbacks(self.counters))
-        self.create_timer(period, self.on_diagnostics)
+        self.create_timer(period, self.guard.wrap(self.on_diagnostics))
         self.get_logger().info(f"com_estimator: {self.est.segment_table_name}, {self.rate_hz:g} Hz, lag {self.est.lag * 1e3:.1f} ms")
 
     def on_markers(self, data: bytes) -> None:
         t_in = now_ns()
         self.counters["received"] += 1
         self._period_count += 1
-        try:
-            msg = decode_marker_set(data)  # raw CDR, no rclpy message objects (sts_monitor.messages.cdr)
-        except CdrError:
-            try:
-                msg = deserialize_message(data, MarkerSet)
-            except Exception:  # malformed bytes: drop and count
-                self.counters["undecodable"] += 1
-                return
-        c = estimate_com(self.est, msg, self.frame_id, self.counters)
+        c = markers_to_com(self.est, data, self.frame_id, self.counters)  # ros_support/receive.py
         if c is None:
             return
         sec, nsec = split_ns(c.stamp_ns)
@@ -94,9 +88,11 @@ class ComEstimatorNode(Node):
         self._period_count, self._last_diag_ns = 0, t
         p50, p99, pmax = self.latency.percentiles()
         c = self.counters
-        bad = c["wrong_frame"] + c["dropped_stamp"] + c["dropped_data"] + c["malformed"] + c["undecodable"]
+        bad = c["wrong_frame"] + c["dropped_stamp"] + c["dropped_data"] + c["malformed"] + c["undecodable"] \
+            + c["rejected"] + c["callback_errors"]
         values = {"rate_hz": rate, "latency_p50_ms": p50 * 1e3, "latency_p99_ms": p99 * 1e3,
-                  "latency_max_ms": pmax * 1e3, "filter_lag_ms": self.est.lag * 1e3, "segment_table": self.est.segment_table_name}
+                  "latency_max_ms": pmax * 1e3, "filter_lag_ms": self.est.lag * 1e3, "segment_table": self.est.segment_table_name,
+                  "last_error": self.guard.last_error or "(none)"}
         values.update({k: int(v) for k, v in sorted(c.items())})
         values["missing_frames"] = int(self.est.missing_frames)
         bad += c["dds_lost"] + self.est.missing_frames

@@ -19,7 +19,10 @@ are dropped. The per-sample stream then refines it.
 
 It also measures what an integrator cares about: sample stamp → receipt here (end-to-end, with
 the monitor's own ``processing_latency`` inside it), and the gaps of the state stream; a JSON
-summary is written to ``stats_file`` (if set) every second and at shutdown.
+summary is written to ``stats_file`` (if set) every second and at shutdown. The figures cover the
+last ``WINDOW`` (8192) samples of each kind and the last 1000 alerts (bounded memory and a stats
+time that does not grow with the run: issue 13, item 11); ``total`` counts since the start. A
+callback that fails is counted (``callback_errors`` in the stats), never ends the node.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import json
 import math
 import sys
 import time
+from collections import Counter, deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,10 +40,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from sts_monitor_msgs.msg import BalanceState, RiskAlert
+from sts_monitor.ros_support.callback_guard import CallbackGuard
 from sts_monitor.ros_support.node_common import refuse_unknown_parameters, run_node
 from sts_monitor.core.vocabulary import Topic, relative
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
+WINDOW = 8192  # latency and gap samples kept for the stats (the most recent)
 ALERT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                        history=HistoryPolicy.KEEP_LAST)
 
@@ -85,22 +91,26 @@ class ExoConsumer(Node):
         self.last_rx = -math.inf
         self.alert_level = BalanceState.RISK_UNKNOWN
         self.mode = ""
-        self.e2e: list[float] = []
-        self.proc: list[float] = []
-        self.gaps: list[float] = []
-        self.alerts: list[dict] = []
-        self.alert_e2e: list[float] = []
+        self.e2e: deque[float] = deque(maxlen=WINDOW)
+        self.proc: deque[float] = deque(maxlen=WINDOW)
+        self.gaps: deque[float] = deque(maxlen=WINDOW)
+        self.alerts: deque[dict] = deque(maxlen=1000)
+        self.alert_e2e: deque[float] = deque(maxlen=WINDOW)
+        self.totals: Counter[str] = Counter()
         self.modes: dict[str, int] = {}
+        self.guard = CallbackGuard(self, self.totals)
+        g = self.guard.wrap
         self.pub = self.create_publisher(String, relative(Topic.EXO_MODE), 10)
-        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE), self.on_state, STATE_QOS)
-        self.create_subscription(RiskAlert, relative(Topic.ALERT), self.on_alert, ALERT_QOS)
-        self.create_timer(self.watchdog / 2, self.on_watchdog)
-        self.create_timer(1.0, self.write_stats)
+        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE), g(self.on_state), STATE_QOS)
+        self.create_subscription(RiskAlert, relative(Topic.ALERT), g(self.on_alert), ALERT_QOS)
+        self.create_timer(self.watchdog / 2, g(self.on_watchdog))
+        self.create_timer(1.0, g(self.write_stats))
         refuse_unknown_parameters(self)
 
     def on_state(self, msg: BalanceState) -> None:
         now = time.time()
         mono = time.monotonic()
+        self.totals["states"] += 1
         if self.last is not None:
             self.gaps.append(mono - self.last_rx)
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -113,6 +123,7 @@ class ExoConsumer(Node):
     def on_alert(self, msg: RiskAlert) -> None:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.alert_e2e.append(time.time() - stamp)
+        self.totals["alerts"] += 1
         self.alert_level = msg.level
         self.alerts.append({"level": int(msg.level), "previous": int(msg.previous_level),
                             "failure": int(msg.predicted_failure), "percent_sts": float(msg.percent_sts),
@@ -134,7 +145,7 @@ class ExoConsumer(Node):
         self.pub.publish(String(data=json.dumps({"mode": d.mode, "urgency": round(d.urgency, 3), "why": d.why})))
 
     def stats(self) -> dict:
-        def q(x: list[float]) -> dict:
+        def q(x: deque[float]) -> dict:
             if not x:
                 return {"n": 0}
             a = np.asarray(x) * 1e3
@@ -142,7 +153,8 @@ class ExoConsumer(Node):
                     "max_ms": float(a.max())}
 
         return {"state_end_to_end": q(self.e2e), "monitor_processing": q(self.proc), "state_gaps": q(self.gaps),
-                "alert_end_to_end": q(self.alert_e2e), "alerts": len(self.alerts), "mode_samples": self.modes}
+                "alert_end_to_end": q(self.alert_e2e), "alerts": self.totals["alerts"], "mode_samples": self.modes,
+                "total": dict(self.totals)}
 
     def on_shutdown(self) -> None:
         """Called by :func:`run_node` before the node is destroyed."""
