@@ -20,13 +20,15 @@ ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "sts_monitor"
 
 #: area -> the areas it may import (besides itself, ``errors`` and the package's ``__version__``)
-CORE_LOW = {"core.vocabulary", "core.basin", "core.balance_map", "core.body", "core.segmentation", "core.rig"}
+CORE_LOW = {"core.vocabulary", "core.stamps", "core.basin", "core.balance_map", "core.body", "core.segmentation",
+            "core.rig"}
 CORE_MID = CORE_LOW | {"core.profile", "core.synth"}
 CORE_LIVE = CORE_MID | {"core.live"}
 CORE_HIGH = CORE_LIVE | {"core.calibration", "core.evaluation"}
 ALLOWED: dict[str, set[str]] = {
     "core.vocabulary": set(),
-    **{a: CORE_LOW for a in CORE_LOW - {"core.vocabulary"}},
+    "core.stamps": set(),
+    **{a: CORE_LOW for a in CORE_LOW - {"core.vocabulary", "core.stamps"}},
     **{a: CORE_MID for a in CORE_MID - CORE_LOW},
     "core.live": CORE_LIVE,
     **{a: CORE_HIGH for a in CORE_HIGH - CORE_LIVE},
