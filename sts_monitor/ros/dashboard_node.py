@@ -37,6 +37,7 @@ from sts_monitor.dashboard.view_model import DashboardConfig, DashboardModel, Pu
 from sts_monitor.errors import StsMonitorError
 from sts_monitor.messages.cdr import CdrError, decode_balance_state
 from sts_monitor.messages.conversions import alert_sample, balance_sample, event_sample, stamp_ns
+from sts_monitor.ros_support.callback_guard import CallbackGuard
 from sts_monitor.ros_support.node_common import refuse_unknown_parameters, ALERT_QOS, EVENT_QOS, declare, lost_callbacks, qos, run_node
 from sts_monitor_msgs.msg import BalanceState, PerturbationCommand, RiskAlert, TrialEvent
 from sts_monitor.core.vocabulary import Topic, relative
@@ -76,16 +77,17 @@ class DashboardNode(Node):
         if warning:
             self.get_logger().warning(warning)
         c = self.model.counters
+        g = CallbackGuard(self, self.model.counters)  # no callback ends the node (ros_support/callback_guard.py)
         self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE),
-                                 self.on_state, qos("best_effort", int(p["state_depth"])), raw=True,
+                                 g.wrap(self.on_state), qos("best_effort", int(p["state_depth"])), raw=True,
                                  event_callbacks=lost_callbacks(c))
-        self.create_subscription(RiskAlert, relative(Topic.ALERT), self.on_alert, ALERT_QOS)
-        self.create_subscription(TrialEvent, relative(Topic.TRIAL_EVENTS), self.on_event, EVENT_QOS)
-        self.create_subscription(TrialEvent, relative(Topic.GROUND_TRUTH_EVENTS), self.on_truth, EVENT_QOS)
-        self.create_subscription(TrialEvent, relative(Topic.PERTURBATION_CUE), self.on_cue, CUE_QOS)
-        self.create_subscription(PerturbationCommand, relative(Topic.PERTURBATION_COMMAND), self.on_pull, RELIABLE_QOS)
-        self.create_subscription(DiagnosticArray, relative(Topic.DIAGNOSTICS), self.on_diagnostics, RELIABLE_QOS)
-        self.create_timer(1.0 / float(p["display_rate"]), self.on_tick)
+        self.create_subscription(RiskAlert, relative(Topic.ALERT), g.wrap(self.on_alert), ALERT_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.TRIAL_EVENTS), g.wrap(self.on_event), EVENT_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.GROUND_TRUTH_EVENTS), g.wrap(self.on_truth), EVENT_QOS)
+        self.create_subscription(TrialEvent, relative(Topic.PERTURBATION_CUE), g.wrap(self.on_cue), CUE_QOS)
+        self.create_subscription(PerturbationCommand, relative(Topic.PERTURBATION_COMMAND), g.wrap(self.on_pull), RELIABLE_QOS)
+        self.create_subscription(DiagnosticArray, relative(Topic.DIAGNOSTICS), g.wrap(self.on_diagnostics), RELIABLE_QOS)
+        self.create_timer(1.0 / float(p["display_rate"]), g.wrap(self.on_tick))
         refuse_unknown_parameters(self)
         self.get_logger().info(f"sts_dashboard: serving {self.server.url}")
 

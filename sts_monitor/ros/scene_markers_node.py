@@ -32,6 +32,7 @@ from sts_monitor.core.live.risk import Failure, RiskLevel
 from sts_monitor.dashboard.scene import SceneInput, SceneItem, build_scene
 from sts_monitor.errors import StsMonitorError
 from sts_monitor.messages.cdr import CdrError, decode_balance_state, decode_com_state, decode_marker_set
+from sts_monitor.ros_support.callback_guard import CallbackGuard
 from sts_monitor.ros_support.node_common import refuse_unknown_parameters, declare, qos, run_node
 from sts_monitor_msgs.msg import BalanceState, ComState, MarkerSet
 from sts_monitor.core.vocabulary import Topic, relative
@@ -86,14 +87,15 @@ class SceneMarkersNode(Node):
         if self.fixed_profile:
             self._load(self.fixed_profile)
         q = qos("best_effort", 5)
-        self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.on_markers, q, raw=True)
-        self.create_subscription(ComState, relative(Topic.COM), self.on_com, q, raw=True)
-        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE), self.on_state, q, raw=True)
-        self.create_subscription(DiagnosticArray, relative(Topic.DIAGNOSTICS), self.on_diagnostics,
+        g = CallbackGuard(self, self.counters)  # no callback ends the node (ros_support/callback_guard.py)
+        self.create_subscription(MarkerSet, relative(Topic.MARKERS), g.wrap(self.on_markers), q, raw=True)
+        self.create_subscription(ComState, relative(Topic.COM), g.wrap(self.on_com), q, raw=True)
+        self.create_subscription(BalanceState, relative(Topic.BALANCE_STATE), g.wrap(self.on_state), q, raw=True)
+        self.create_subscription(DiagnosticArray, relative(Topic.DIAGNOSTICS), g.wrap(self.on_diagnostics),
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                             history=HistoryPolicy.KEEP_LAST))
         self.pub = self.create_publisher(MarkerArray, relative(Topic.VISUALIZATION_MARKERS), 5)
-        self.create_timer(1.0 / float(p["rate"]), self.on_tick)
+        self.create_timer(1.0 / float(p["rate"]), g.wrap(self.on_tick))
         refuse_unknown_parameters(self)
 
     def _load(self, path: str) -> None:
