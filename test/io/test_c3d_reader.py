@@ -54,6 +54,28 @@ def test_a_byte_level_plug_in_gait_file_imports(tmp_path: Path) -> None:
     assert sets[300].positions[STS_MARKERS.index("hip")].z == pytest.approx(0.94)
 
 
+def test_a_force_plate_under_the_seat_gives_the_seat_force(tmp_path: Path) -> None:
+    """A type-2 plate (ezc3d turns its six channels into the force in the lab frame): the subject
+    presses the plate down with 400 N while seated, nothing once up; the session's seat force pushes
+    the subject up (+z) while seated."""
+    labels = ["LTOE", "LHEE", "LANK", "LKNE", "LASI", "LPSI", "LSHO", "LFHD", "RFHD", "LBHD", "RBHD"]
+    seated = np.array([[250, 100, 20], [0, 100, 20], [50, 100, 80], [300, 100, 500], [120, 100, 560], [-80, 100, 520],
+                       [0, 100, 1100], [60, 60, 1300], [60, -60, 1300], [-60, 60, 1300], [-60, -60, 1300]], dtype=float)
+    up = seated + np.array([0.0, 0.0, 400.0]) * (np.arange(len(labels)) >= 4)[:, None]
+    frames = np.concatenate([np.repeat(seated[None], 150, 0), np.repeat(up[None], 150, 0), np.repeat(seated[None], 150, 0)])
+    n = len(frames)
+    on_seat = np.r_[np.ones(150), np.zeros(150), np.ones(150)]
+    zeros = np.zeros(n)
+    analog = {"Fx1": zeros, "Fy1": zeros, "Fz1": -400.0 * on_seat, "Mx1": zeros, "My1": zeros, "Mz1": zeros}
+    write_c3d_bytes(tmp_path / "plate.c3d", 100.0, labels, frames, "mm", analog,
+                    plate_corners=np.array([[-100, 300, 450], [-100, -100, 450], [300, -100, 450], [300, 300, 450]]))
+    s = import_recordings([tmp_path / "plate.c3d"], tmp_path / "bag", plug_in_gait("L"), Subject("S04"), seat="plate1")
+    with BagReader(s.bag) as r:
+        seat = np.array([m.wrench.force.z for _, _, _, m in r.messages(["/sts/seat_force"])])
+    assert len(seat) == n
+    assert seat[:140] == pytest.approx(400.0) and seat[160:290] == pytest.approx(0.0, abs=1e-6)
+
+
 def test_not_a_c3d_file_is_named(tmp_path: Path) -> None:
     f = tmp_path / "broken.c3d"
     f.write_bytes(b"\x02\x50" + b"\0" * 100)

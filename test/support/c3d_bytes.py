@@ -60,9 +60,13 @@ class _Params:
 
 
 def write_c3d_bytes(path: Path, rate_hz: float, labels: list[str], positions: np.ndarray, units: str = "mm",
-                    analog: dict[str, np.ndarray] | None = None, samples_per_frame: int = 1) -> None:
+                    analog: dict[str, np.ndarray] | None = None, samples_per_frame: int = 1,
+                    plate_corners: np.ndarray | None = None) -> None:
     """Markers ``positions`` (N, L, 3; NaN = invalid, written with residual -1) and analog channels
-    (each N * samples_per_frame samples) as a floating-point Intel C3D file."""
+    (each N * samples_per_frame samples) as a floating-point Intel C3D file.
+
+    ``plate_corners`` (4, 3) [the file's units] adds one type-2 force plate whose Fx Fy Fz Mx My Mz
+    are the first six analog channels (FORCE_PLATFORM: USED, TYPE, ZERO, CORNERS, ORIGIN, CHANNEL)."""
     pos = np.asarray(positions, dtype=np.float32)
     n, n_labels = pos.shape[0], pos.shape[1]
     names = list(analog or {})
@@ -83,6 +87,15 @@ def write_c3d_bytes(path: Path, rate_hz: float, labels: list[str], positions: np
         p.strings(2, "LABELS", names)
         p.float32(2, "SCALE", *([1.0] * len(names)))
         p.int16(2, "OFFSET", *([0] * len(names)))
+    if plate_corners is not None:
+        p.group(3, "FORCE_PLATFORM")
+        p.int16(3, "USED", 1)
+        p.int16(3, "TYPE", 2)
+        p.int16(3, "ZERO", 1, 0)
+        corners = np.asarray(plate_corners, dtype=float).reshape(4, 3)
+        p._param(3, "CORNERS", 4, [3, 4, 1], struct.pack("<12f", *corners.ravel()))
+        p._param(3, "ORIGIN", 4, [3, 1], struct.pack("<3f", 0.0, 0.0, 0.0))
+        p._param(3, "CHANNEL", 2, [6, 1], struct.pack("<6h", 1, 2, 3, 4, 5, 6))
     p.int16(1, "DATA_START", 0)  # the data section's first block: known once the parameters' size is
     n_param_blocks = -(-(4 + len(p.pack())) // BLOCK)
     data_start = 2 + n_param_blocks
