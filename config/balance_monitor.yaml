@@ -11,7 +11,7 @@
     side_delay_s: 0.02        # cable/seat/toe samples take effect this long after their stamps [s]
     perturbation_threshold: 10.0  # cable force above its running baseline that marks a pull [N]
     max_invalid_s: 0.5        # longer invalid runs abandon the trial [s]
-    restart_jump_s: 1.0       # a stamp this far back restarts the stream [s]
+    restart_jump_s: 1.0       # a stamp this far off the stream clock is dropped; 5 in a row behind restart [s]
     online_calibration: false # judge with the profile's per-set basin dilation (fit --online) when it has one
     dilation_scale: 1.0       # share a of that dilation used (set k: 1 + a (d_k - 1)) until a pull is seen
     dilation_scale_after_pull: 1.0  # ... and once a pull was seen in the rise (bench/online_levers.py)

@@ -10,7 +10,7 @@
                               # order 4, window_s 0.25, lag_s 0.03 (bench/estimator_lag.py,
                               # docs/exoskeleton_contract.md for what it does to the alarms)
     max_gap_s: 0.1            # occlusions / frame gaps up to this are bridged; longer -> valid=false [s]
-    restart_jump_s: 1.0       # a stamp this far back restarts the filter (bag restarted) [s]
+    restart_jump_s: 1.0       # a stamp this far off the stream clock is dropped; 5 in a row behind restart [s]
     sex: "M"                  # de Leva table; overridden by the profile's when `profile` is set
     segment_model: "holmes3"  # sts_monitor.core.body.whole_body_com model: holmes3 | penacabra5
     segment_table: "deleva"   # deleva | winter

@@ -78,7 +78,7 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "side_delay_s": (0.02, "cable/seat/toe samples take effect this long after their stamps (determinism) [s]", 0.0, 1.0),
     "perturbation_threshold": (10.0, "cable force above its baseline that marks a pull [N]", 0.1, 1000.0),
     "max_invalid_s": (0.5, "a longer run of invalid data abandons the trial [s]", 0.01, 60.0),
-    "restart_jump_s": (1.0, "a stamp this far back restarts the stream (bag restarted) [s]", 0.0, 1e6),
+    "restart_jump_s": (1.0, "a stamp this far from the stream clock is dropped; 5 in a row behind it restart the stream [s]", 0.0, 1e6),
     "segmentation.match_signal": ("auto", "T_hat template matching on: auto (v_x; QS v_y) | acc_x | vel_x | vel_y",
                                   None, None),
     "online_calibration": (False, "judge with the profile's online calibration (per-set basin dilation from the "
@@ -130,7 +130,7 @@ COM_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "lag_s": (0.12, "evaluation lag of the causal fit: the stated lag of ComState.filter_lag [s]", 0.0, 1.0),
     "order": (2, "degree of the causal local polynomial fit (2: the quadratic of before issue 18)", 2, 6),
     "max_gap_s": (0.1, "longest occlusion or frame gap that is bridged [s]", 0.0, 5.0),
-    "restart_jump_s": (1.0, "a stamp this far back restarts the filter [s]", 0.0, 1e6),
+    "restart_jump_s": (1.0, "a stamp this far from the stream clock is dropped; 5 in a row behind it restart the filter [s]", 0.0, 1e6),
     "sex": ("M", "de Leva table of the subject: M | F (the profile's, when a profile is given)", None, None),
     "segment_model": ("holmes3", "CoM model of sts_monitor.core.body.whole_body_com: holmes3 | penacabra5", None, None),
     "segment_table": ("deleva", "anthropometric table: deleva | winter", None, None),

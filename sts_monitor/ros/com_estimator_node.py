@@ -4,8 +4,10 @@ The science is :class:`sts_monitor.core.body.online_com.OnlineComEstimator`; thi
 messages (REP-103 → core), publishes, and reports on /diagnostics (rates, drops, latency). Bad
 frames (wrong frame id, mismatched arrays, NaN, occluded markers beyond the gap limit) are never
 fatal: they produce ``valid = false`` (so the monitor says UNKNOWN) and are counted. Duplicate and
-out-of-order stamps are dropped and counted; a stamp jumping back by more than ``restart_jump_s``
-(a bag restarted) restarts the filter.
+out-of-order stamps are dropped and counted; a stamp more than ``restart_jump_s`` off the stream's
+clock is dropped, and five in a row behind it (a bag restarted) restart the filter
+(:mod:`sts_monitor.core.stamps`). Bytes that are no MarkerSet or beyond the caps are dropped and
+counted (``undecodable``, ``rejected``); no callback ends the node.
 
 Run: ``python -m sts_monitor.ros.com_estimator_node --ros-args --params-file config/com_estimator.yaml``.
 """

@@ -16,6 +16,7 @@ import random
 import sys
 import time
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, WrenchStamped
@@ -82,8 +83,11 @@ def main() -> None:
     diags: dict[str, dict] = {}
     node.create_subscription(BalanceState, "/sts/balance_state", states.append, Q)
 
+    diag_rx: dict[str, list[float]] = {}
+
     def on_diag(msg: DiagnosticArray) -> None:
         for s in msg.status:
+            diag_rx.setdefault(s.name, []).append(time.monotonic())
             lv = int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level)
             diags[s.name] = {"level": lv, "message": s.message, **{kv.key: kv.value for kv in s.values}}
 
@@ -139,6 +143,7 @@ def main() -> None:
     marks: dict[str, list[int]] = {}
     good(400)  # the filter warms up, the subject is seen seated: OK
     marks["good"] = [t]
+    attacks_from = time.monotonic()
     def wait_for(ns: int, timeout: float = 30.0) -> None:
         end = time.monotonic() + timeout
         while time.monotonic() < end and not any(
@@ -154,6 +159,7 @@ def main() -> None:
         after = good(1)
         good(119)
         marks[name] = [before, after, t, before + DT // 2]  # the last: the stamp of an injected sample
+    attacks_to = time.monotonic()
     good(200)
     end = t
     wait = time.monotonic() + 60
@@ -163,7 +169,11 @@ def main() -> None:
     by_stamp = {s.header.stamp.sec * NS + s.header.stamp.nanosec: int(s.risk_level) for s in states}
     window = {k: sorted({lv for ns, lv in by_stamp.items() if vs[0] < ns <= vs[2]})
               for k, vs in marks.items() if len(vs) > 1}
+    # the longest silence of each node's /diagnostics while the attacks ran [s]
+    silence = {name: max(np.diff([attacks_from] + [x for x in rx if attacks_from <= x <= attacks_to] + [attacks_to]))
+               for name, rx in diag_rx.items()}
     out = {"risk": {k: [by_stamp.get(v) for v in vs] for k, vs in marks.items()}, "window": window,
+           "diagnostics_silence_s": {k: round(float(v), 3) for k, v in silence.items()},
            "n_states": len(states),
            "end_risk": by_stamp.get(end), "diagnostics": diags}
     print(json.dumps(out))

@@ -186,8 +186,9 @@ class OnlineComEstimator:
     max_gap_s : float
         Longest occlusion or frame gap that is bridged [s].
     restart_jump_s : float
-        A stamp that goes back by more than this starts a new session (a bag restarted); smaller
-        steps back and duplicates are dropped.
+        A stamp more than this ahead of or behind the stream clock is off the timeline and dropped;
+        five such samples in a row behind it start a new session (a bag restarted), two ahead resume
+        after a pause (:mod:`sts_monitor.core.stamps`); smaller steps back and duplicates are dropped.
     """
 
     def __init__(self, model: SegmentModel | None, rate_hz: float = 480.0, window_s: float = 0.24,
