@@ -36,6 +36,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--sex", choices=("M", "F"), default=None, help="selects the anthropometric table")
     p.add_argument("--strategy", default="N", help="strategy of trials found from the motion: N | MT | QS")
     p.add_argument("--condition", default="nominal", help="condition of trials found from the motion")
+    p.add_argument("--outcome", default="", help="outcome of trials found from the motion: success | step | sit "
+                   "(fit builds its nominal template from successes; default: unknown, as the motion alone "
+                   "cannot tell a completed rise from one saved by a step)")
     p.add_argument("--trials", type=Path, default=None,
                    help="CSV of trials: trial_id,start_s,end_s,strategy[,recording,condition,outcome] "
                         "(default: one trial per sit-stand-sit cycle found from the hip marker)")
@@ -57,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         table = read_trial_table(args.trials) if args.trials else None
         summary = import_recordings(args.recordings, args.out, mm, Subject(args.subject, args.mass, args.height, args.sex),
                                     args.strategy, args.condition, table, args.cable_channel, args.seat_channel,
-                                    args.forces)
+                                    args.forces, args.outcome)
     except StsMonitorError as exc:
         raise CommandError(str(exc)) from exc
     for r in summary.recordings:

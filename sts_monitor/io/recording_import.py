@@ -135,7 +135,7 @@ def _seat_force(rec: Recording, spec: str, mm: MarkerMap) -> np.ndarray:
 
 
 def windows_for(rec: Recording, markers: np.ndarray, visible: np.ndarray, table: Sequence[TrialWindow] | None,
-                subject: str, strategy: str, condition: str) -> list[TrialWindow]:
+                subject: str, strategy: str, condition: str, outcome: str = "") -> list[TrialWindow]:
     """The recording's trials: the table's rows for this file, else the rises found in the motion."""
     t = rec.times
     if table is not None:
@@ -143,7 +143,7 @@ def windows_for(rec: Recording, markers: np.ndarray, visible: np.ndarray, table:
         return [w for w in table if not w.recording or w.recording in names]
     hip = STS_MARKERS.index("hip")
     height = np.where(visible[:, hip], markers[:, hip, 2], np.nan)
-    return [TrialWindow(f"{subject}_{strategy}_{rec.source.stem}_{k:02d}", c.start_s, c.end_s, strategy, condition,
+    return [TrialWindow(f"{subject}_{strategy}_{rec.source.stem}_{k:02d}", c.start_s, c.end_s, strategy, condition, outcome,
                         extra={"found_from": "hip marker height", "rise_s": round(c.rise_s, 4)})
             for k, c in enumerate(find_cycles(t, height), start=1)]
 
@@ -211,11 +211,14 @@ def _with_forces(rec: Recording, forces: Path | None) -> Recording:
 def import_recordings(paths: Sequence[Path | str], out: Path | str, marker_map: MarkerMap, who: Subject,
                       strategy: str = "N", condition: str = "nominal", table: Sequence[TrialWindow] | None = None,
                       cable: str | None = None, seat: str | None = None,
-                      forces: Sequence[Path | str] | None = None) -> ImportSummary:
+                      forces: Sequence[Path | str] | None = None, outcome: str = "") -> ImportSummary:
     """Import ``paths`` into the new bag ``out`` (see the module docstring).
 
     Every input is read and checked (markers of the map, channels, trial windows) before the bag is
-    created. ``forces`` pairs a ``.mot`` with each ``.trc`` (same order).
+    created. ``forces`` pairs a ``.mot`` with each ``.trc`` (same order). ``outcome`` labels the
+    trials found from the motion (``success`` for a calibration session of plain rises: ``fit``
+    builds the nominal template from successful trials only); '' leaves it unknown, because the hip
+    height alone cannot tell a completed rise from one saved by a step.
 
     Raises
     ------
@@ -230,6 +233,7 @@ def import_recordings(paths: Sequence[Path | str], out: Path | str, marker_map: 
     try:
         strategy = normalise_strategy(strategy, "--strategy")
         condition = normalise_condition(condition, "--condition")
+        outcome = normalise_outcome(outcome or None, "--outcome")
     except LabelError as exc:
         raise RecordingImportError(str(exc)) from exc
     prepared = []
@@ -242,7 +246,7 @@ def import_recordings(paths: Sequence[Path | str], out: Path | str, marker_map: 
             st = _seat_force(rec, seat, marker_map) if seat else None
         except (RecordingError, MarkerMapError) as exc:
             raise RecordingImportError(str(exc)) from exc
-        trials = windows_for(rec, mk, vis, table, who.subject, strategy, condition)
+        trials = windows_for(rec, mk, vis, table, who.subject, strategy, condition, outcome)
         if not trials:
             raise RecordingImportError(f"{p}: no trials (no rise found in the hip marker's height, and no trial table row "
                                "for this file); give them with --trials")

@@ -169,3 +169,16 @@ def test_an_imported_100_hz_session_replays(tmp_path: Path) -> None:
     res = run_replay(s.bag, load_profile(demo_profile()), com_params={"rate_hz": 100.0}, com_source="auto")
     assert res.com_source == "markers" and len(res.states) == len(t)
     assert res.invalid_samples < 0.02 * len(t) and not res.all_invalid  # only the filter's warm-up
+
+
+def test_trials_found_from_the_motion_carry_the_outcome_given(tmp_path: Path) -> None:
+    """A calibration session of plain rises: --outcome success, so fit can build its nominal template;
+    by default the outcome stays unknown (the motion alone cannot tell a rise saved by a step)."""
+    write_cycles_c3d(tmp_path / "s.c3d", 100.0)
+    mm = load_marker_map("plug-in-gait-left", up="+y")
+    for outcome, want in (("success", "success"), ("", "")):
+        s = import_recordings([tmp_path / "s.c3d"], tmp_path / f"bag_{outcome or 'none'}", mm, Subject("S07", 68.0, 1.72),
+                              outcome=outcome)
+        assert [tr.labels.outcome for tr in read_session([s.bag]).trials] == [want] * 3
+    with pytest.raises(RecordingImportError, match="outcome"):
+        import_recordings([tmp_path / "s.c3d"], tmp_path / "bag_bad", mm, Subject("S07"), outcome="fell")
