@@ -8,12 +8,13 @@ the fast codec, rclpy's fallback decoder, the caps, :mod:`sts_monitor.messages.p
 monitor core; the BalanceState is encoded as the node does). No DDS: this measures the code, not
 the middleware, and is reproducible on a loaded machine.
 
-Two runs in the same process: the **baseline** (the stream alone) and the **soak** (``--garbage``
+Three runs in the same process: the **baseline** (the stream alone), the **soak** (``--garbage``
 bad messages per good message, drawn at random from these classes, each on the topic it attacks):
 random bytes on /sts/com, /sts/markers, /sts/cable_force, /sts/seat_force; ComStates stamped
 100 s ahead, 50 s back, sec=2^31-1/nanosec=2^32-1, with filter_lag 1e300, a velocity of 1e308,
 NaN/inf values; a 10^5-marker MarkerSet; MarkerSets and forces whose stamp is no time; cable and
-seat forces of 10^6 N.
+seat forces of 10^6 N; then the baseline again (the throughput ratio is taken against the mean of
+the two baselines: the machine's load drifts).
 
 Reported per run: good MarkerSets per second through both nodes' paths (garbage handling included
 in the soak's time), latency of a good MarkerSet from bytes in to BalanceState bytes out (p50, p99,
@@ -250,17 +251,18 @@ def main() -> None:
     stream = load_stream(a.bag)
     base = run(stream, a.loops, 0.0, a.seed)
     soak = run(stream, a.loops, a.garbage, a.seed)
+    base2 = run(stream, a.loops, 0.0, a.seed)  # the baseline again: the machine drifts (ratios hold)
     load = os.getloadavg()[0]
     print(f"stream: {a.bag} x{a.loops} ({base['good_markersets']} MarkerSets); load average {load:.1f} on {os.cpu_count()} cores")
-    for name, r in (("baseline", base), (f"soak ({a.garbage:g} bad per good)", soak)):
+    for name, r in (("baseline", base), (f"soak ({a.garbage:g} bad per good)", soak), ("baseline again", base2)):
         print(f"{name:28s} {r['good_per_s']:9.0f} good/s  latency p50 {r['good_latency_us']['p50']:7.1f} us  "
               f"p99 {r['good_latency_us']['p99']:7.1f} us  UNKNOWN {100 * r['unknown_share']:5.1f} %  "
               f"RSS {r['rss_kb']['start']} -> {r['rss_kb']['end']} kB")
     print(f"soak: {soak['bad_messages']} bad messages, crashes {soak['crashes']}, OK on garbage {soak['ok_on_garbage']}, "
           f"uncounted {soak['uncounted']}, bad-message p99 {soak['bad_latency_us']['p99']:.1f} us")
     print(json.dumps({"loops": a.loops, "garbage_per_good": a.garbage, "seed": a.seed, "load_average": round(load, 2),
-                      "throughput_ratio": round(soak["good_per_s"] / base["good_per_s"], 3),
-                      "baseline": base, "soak": soak}))
+                      "throughput_ratio": round(soak["good_per_s"] / (0.5 * (base["good_per_s"] + base2["good_per_s"])), 3),
+                      "baseline": base, "soak": soak, "baseline_again": base2}))
 
 
 if __name__ == "__main__":

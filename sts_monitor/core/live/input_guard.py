@@ -171,7 +171,7 @@ class Admission(NamedTuple):
     drop: bool          # not judged, no output: a duplicate or a stamp off the stream's timeline
     restart: bool       # the stream restarted (its stamps jumped back and went on): reset, then judge
     why: str            # non-empty: UNKNOWN for this reason, the sample is not fed to the segmentation
-    filter_lag: float   # the filter lag to use [s] (0 when the stated one is implausible)
+    filter_lag: float   # the filter lag to use [s] (the last plausible one when the stated one is not)
 
 
 def _pair(values: Values) -> Pair | None:
@@ -206,6 +206,7 @@ class InputGuard:
         self.counters: Counter[str] = Counter() if counters is None else counters
         self.seated = SeatedWatch()
         self._published = RiskLevel.UNKNOWN  # the level last published through gate
+        self._lag = 0.0  # the last plausible filter lag [s]
 
     def reset(self, cause: str) -> None:
         """Forget every stream clock (a restarted stream, a new session); UNKNOWN until seen seated."""
@@ -241,7 +242,9 @@ class InputGuard:
         L = self.limits
         lag_ok = isinstance(filter_lag, (int, float)) and math.isfinite(filter_lag) \
             and 0.0 <= filter_lag <= L.max_filter_lag_s
-        lag = float(filter_lag) if lag_ok else 0.0
+        if lag_ok:
+            self._lag = float(filter_lag)
+        lag = self._lag  # an implausible lag changes nothing downstream (the segmentation stream is kept)
         p, v, a = _pair(position), _pair(velocity), _pair(acceleration)
         why = ""
         seated = False

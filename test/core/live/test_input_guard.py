@@ -135,3 +135,20 @@ def test_absurd_side_values_are_dropped_and_counted(kind: str, value: float) -> 
     mon.on_cable_force(T0, math.nan)
     assert mon.counters["invalid_cable"] == 1
     assert np.isfinite(STAMPS[0])
+
+
+def test_an_implausible_lag_leaves_the_segmentation_stream_alone() -> None:
+    """A garbage filter_lag (1e300, NaN) is UNKNOWN for its sample but does not restart the monitor's
+    smoothed segmentation copy (which would cost a window of 'warming up' after every such message)."""
+    mon = BalanceMonitor(PROFILE, "N")
+    for i in range(ONSET // 2):
+        mon.on_com(STAMPS[i], *sample(i), True, 0.03, "S99", "world")
+    warm = mon.counters["segmentation_warming_up"]
+    i = ONSET // 2
+    for k, lag in enumerate((1e300, math.nan, -1.0)):
+        out = mon.on_com(STAMPS[i] + (k + 1) * 400_000, *sample(i), True, lag, "S99", "world")
+        assert out.state is not None and out.state.risk_level == RiskLevel.UNKNOWN
+    for j in range(i + 1, i + 20):
+        mon.on_com(STAMPS[j], *sample(j), True, 0.03, "S99", "world")
+    assert mon.counters["segmentation_warming_up"] == warm
+    assert mon.counters["implausible_lag"] == 3
