@@ -260,6 +260,8 @@ def main() -> int:
     ap.add_argument("--profiles", type=Path, required=True, help="directory of <subject>.npz fitted on --cal")
     ap.add_argument("--com", action="append", default=["order=4,window_s=0.25,lag_s=0.03"],
                     help="com_estimator parameters k=v[,k=v] (default: the low-lag option)")
+    ap.add_argument("--test-com", action="append", default=[],
+                    help="com_estimator parameters of the test session only (e.g. rate_hz=120 for a 120 Hz session)")
     ap.add_argument("--set", action="append", default=["origin_from_toe=true"], help="balance_monitor k=v[,k=v]")
     ap.add_argument("--scales", default="0,0.25,0.5,0.75,1", help="dilation_scale_after_pull values")
     ap.add_argument("--pre-scales", default="0,0.5,1", help="dilation_scale values (before a pull)")
@@ -272,7 +274,8 @@ def main() -> int:
     com_params.update(_kv(a.com))
     t0 = time.time()
     cal = run_session(a.cal, a.profiles, params, com_params, a.cache)
-    test = run_session(a.test, a.profiles, params, com_params, a.cache)
+    test_com = dict(com_params, **_kv(a.test_com))
+    test = run_session(a.test, a.profiles, params, test_com, a.cache)
     base_enter = float(params["risk.enter_s"])
     monitor_alerts = {"false_danger_per_success": round(
         sum(len(r.monitor_dangers) for r in test if r.fail_ns is None) / max(1, sum(r.fail_ns is None for r in test)), 3),
@@ -286,8 +289,8 @@ def main() -> int:
             s = score(judge(test, dil, pre, post, enter_s))
             points.append({"dilation_scale": pre, "dilation_scale_after_pull": post, "enter_s": enter_s, **s})
     print(f"held-out levers: calibration {a.cal.name} ({len(cal)} trials), test {a.test.name} ({len(test)} trials: "
-          f"{baseline['failures']} failures, {baseline['successes']} successes); estimator {com_params.get('order')}/"
-          f"{com_params.get('window_s')} s/{com_params.get('lag_s')} s; {time.time() - t0:.0f} s")
+          f"{baseline['failures']} failures, {baseline['successes']} successes); estimator {test_com.get('order')}/"
+          f"{test_com.get('window_s')} s/{test_com.get('lag_s')} s at {test_com.get('rate_hz')} Hz; {time.time() - t0:.0f} s")
     print(f"the monitor's own alerts (plain basins): caught {monitor_alerts['caught']}, false DANGER "
           f"{monitor_alerts['false_danger_per_success']} per success")
     head = f"{'scale pre':>9} {'post':>5} {'enter':>7} | {'caught':>7} {'after pull':>10} {'mode':>5} | " \
@@ -307,7 +310,7 @@ def main() -> int:
     from sts_monitor.plots.online_levers import plot_lever_trade_off
 
     fig = plot_lever_trade_off(baseline, points, out / "online_levers_trade_off.png")
-    result = {"calibration": str(a.cal), "test": str(a.test), "com": com_params, "figure": str(fig),
+    result = {"calibration": str(a.cal), "test": str(a.test), "com": com_params, "test_com": test_com, "figure": str(fig),
               "monitor_alerts": monitor_alerts, "baseline": baseline, "points": points}
     (out / "online_levers.json").write_text(json.dumps(result, indent=1, default=str))
     print(json.dumps(result, default=str))
