@@ -96,3 +96,19 @@ def bad_session(tmp_path_factory):
     weird = [SynthTrial("S05_XX_nominal_01", "XX", "nominal", "success", 1.2)]
     write_session(d / "s05", weird, subject="S05")
     return d
+
+
+#: Test files outside test/ros and test/browser that start real nodes over DDS.
+_DDS_FILES = {"test_node_restart.py"}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark every test that starts real nodes (test/ros, test/browser and ``_DDS_FILES``) ``dds``.
+
+    ``tools/run_tests.sh`` runs the rest on two processes and then the ``dds`` tests one at a time:
+    real-time DDS runs next to a CPU-bound test drop samples on a 2-core machine.
+    """
+    for item in items:
+        path = Path(str(item.fspath))
+        if path.parent.name in ("ros", "browser") and path.parent.parent == ROOT / "test" or path.name in _DDS_FILES:
+            item.add_marker(pytest.mark.dds)
