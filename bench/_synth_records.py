@@ -68,9 +68,11 @@ def main() -> None:
     ap.add_argument("--subjects", type=int, default=11)
     ap.add_argument("--strategies", default="N,MT,QS")
     ap.add_argument("--seat-height", type=float, default=None)
+    ap.add_argument("--foot-shifts", default="-0.10,-0.05,0.05,0.10", help="comma list [m]; '' for none")
     a = ap.parse_args()
+    shifts = tuple(float(x) for x in a.foot_shifts.split(",") if x.strip())
     cfg = sp.SessionConfig(seed=a.seed, n_subjects=a.subjects, strategies=tuple(a.strategies.split(",")),
-                           seat_height=a.seat_height, trial_seed=a.trial_seed)
+                           seat_height=a.seat_height, trial_seed=a.trial_seed, foot_shifts=shifts)
     max_degree = int(getattr(so, "MAX_DEGREE", 7))
     provider = make_cached_provider(a.cache_dir, max_degree, cfg)
     kw = {"shifted": provider.shifted} if hasattr(provider, "shifted") else {}

@@ -50,7 +50,8 @@ def _baseline_tree(rev: str, root: Path) -> Path:
 
 def _records(arm: str, code_root: Path, args: argparse.Namespace) -> dict:
     """The arm's per-trial records (cached JSON; simulated in a subprocess when missing)."""
-    tag = f"{arm}_seed{args.seed}_t{args.trial_seed}_n{args.subjects}_{args.strategies.replace(',', '')}"
+    shifts = args.foot_shifts.replace(",", "_") or "none"
+    tag = f"{arm}_seed{args.seed}_t{args.trial_seed}_n{args.subjects}_{args.strategies.replace(',', '')}_fs{shifts}"
     out = args.cache_root / f"{tag}.json"
     if out.is_file() and not args.rerun:
         return json.loads(out.read_text())
@@ -59,7 +60,8 @@ def _records(arm: str, code_root: Path, args: argparse.Namespace) -> dict:
     cache.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONPATH=str(code_root), OPENBLAS_NUM_THREADS="1")
     cmd = [sys.executable, str(REPO / "bench" / "_synth_records.py"), "--out", str(out), "--cache-dir", str(cache),
-           "--seed", str(args.seed), "--subjects", str(args.subjects), "--strategies", args.strategies]
+           "--seed", str(args.seed), "--subjects", str(args.subjects), "--strategies", args.strategies,
+           f"--foot-shifts={args.foot_shifts}"]
     if args.trial_seed is not None:
         cmd += ["--trial-seed", str(args.trial_seed)]
     print(f"[{arm}] simulating ({'empty' if cold else 'warm'} cache {cache}) ...", flush=True)
@@ -78,6 +80,8 @@ def main() -> None:
     ap.add_argument("--trial-seed", type=int, default=None)
     ap.add_argument("--subjects", type=int, default=11)
     ap.add_argument("--strategies", default="N,MT,QS")
+    ap.add_argument("--foot-shifts", default="-0.10,-0.05,0.05,0.10",
+                    help="foot shifts [m] of the protocol; '' for none (then no foot-shift statistic)")
     ap.add_argument("--baseline-rev", default=BASELINE_REV)
     ap.add_argument("--cache-root", type=Path, default=Path.home() / ".cache" / "sts_monitor" / "synth_fidelity")
     ap.add_argument("--rerun", action="store_true", help="simulate again even if the arm's records are cached")
