@@ -143,7 +143,7 @@ def plot_fidelity(rows: dict[str, list[Comparison]], holmes_paths: dict[str, np.
         ax.set_ylabel("r_y [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left")
     vals = {a: {r.name: r for r in rs} for a, rs in rows.items()}
     arms = list(rows)
     w = 0.8 / (len(arms) + 1)
@@ -182,7 +182,8 @@ def plot_fidelity(rows: dict[str, list[Comparison]], holmes_paths: dict[str, np.
                    color=colours.get(a, "tab:green"), alpha=0.8, label=f"{a} {kind}s")
     ax.set_xticks(x + 0.2, [f"{s}\n{d[:3]}" for s, d in cats])
     ax.set_ylabel("share of the pulls (left: steps, right: sits)")
-    ax.legend(fontsize=7, ncol=2)
+    ax.set_ylim(0.0, 1.0)
+    ax.legend(fontsize=7, ncol=3, loc="upper left")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
