@@ -25,8 +25,12 @@ from sts_monitor.core.basin.stability_basin import StabilityBasin
 from sts_monitor.core.calibration.leave_one_out import EvalTrial, _check
 
 #: Half-width [m] of a basin in r_x beyond which it says nothing about a person (a basin set
-#: wider than this at any step is reported as degenerate whatever its training trials do).
-ABSURD_HALF_WIDTH_M = 2.0
+#: wider than this at any step is reported as degenerate whatever its training trials do). Sound
+#: Input Bounds basins of the Holmes-size synthetic session reach 2.3-2.5 m at their widest step
+#: (S01 and S03 QS, which hold 20/21 and 25/25 of their training trials and keep 89 % of held-out
+#: QS successes); the degenerate fits of five real rises were 1.35 m (caught by excluding all five
+#: trials) and 4,475 m wide.
+ABSURD_HALF_WIDTH_M = 10.0
 #: Share of its own training trials a basin may exclude before it is degenerate. A sound Input
 #: Bounds or FF+FB basin can miss a few (recovered pulls whose inputs are masked, the zero-order hold
 #: of the inputs between knots); one fitted from too few trials misses most or all of them.
