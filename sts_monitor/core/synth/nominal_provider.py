@@ -103,11 +103,33 @@ def optimise_job(job: OptimisationJob) -> PathsDict:
                                       foot_shift=job.foot_shift, max_degree=max(template[1].degrees), starts=(),
                                       weights=weights)
         else:
-            res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
-                                      max_degree=job.max_degree, weights=weights)
+            res = _nominal_with_pace_fallback(job, template, weights)
     except so.OptimizationError as exc:
         raise NominalMotionError(f"the optimisation of {what} failed: {exc}") from None
     return paths_to_dict(res.paths)
+
+
+def _nominal_with_pace_fallback(job: OptimisationJob, template: tuple[tlm.ThreeLinkBody, mot.MotionPaths] | None,
+                                weights: so.CostWeights) -> so.OptimalMotion:
+    """The nominal motion at the subject's pace; if none is feasible, at the cohort's median pace.
+
+    A brisk pace shrinks the speed constant steeply (``pace ** (1 / 0.26)``): seed 2026's S01 (pace
+    0.86 for N, T_c 0.057 s) found no feasible N or MT motion from any of the three starts (every one
+    ~1.1 s and outside eqs. 8-11 or the strength on the 1 ms grid), so its strategy would be skipped.
+    Falling back to the median pace keeps the subject in the session; ``meta["pace_fallback"]`` says so.
+    """
+    subject = job.subject
+    try:
+        return so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
+                                   max_degree=job.max_degree, weights=weights)
+    except so.OptimizationError:
+        median = so.strategy_weights(job.strategy)
+        if median == weights:
+            raise
+    res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
+                              max_degree=job.max_degree, weights=median)
+    res.paths.meta["pace_fallback"] = True
+    return res
 
 
 class CachedNominalProvider:

@@ -103,3 +103,32 @@ def test_session_prefetch_warm_starts_the_others_from_the_first_subject(tmp_path
     keys = sorted(json.loads(f.read_text())["key"] for f in tmp_path.glob("*.json"))
     base = npv.cache_key(ref, "N", 7)
     assert keys == sorted([base, npv.cache_key(subjects[1], "N", 7) + "|warm:" + base])
+
+
+def test_a_pace_without_feasible_motion_falls_back_to_the_median_pace(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Seed 2026's S01 found no feasible N motion at its brisk pace (T_c 0.057 s); the provider then
+    optimises at the cohort's median pace and says so, instead of skipping the strategy."""
+    from dataclasses import replace
+
+    median = npv.so.strategy_weights("N")
+    seen = []
+    feasible_at_median = [True]
+
+    def optimise(body, seat, strategy, template=None, weights=None, **kw):
+        seen.append(weights)
+        if weights != median or not feasible_at_median[0]:
+            raise npv.so.OptimizationError("no feasible start")
+        paths = mot.initial_paths(body, seat, duration=1.6)
+        return npv.so.OptimalMotion(body, strategy, paths)
+
+    monkeypatch.setattr(npv.so, "optimize_nominal", optimise)
+    _, (s,) = _subjects(1)
+    brisk = replace(s, pace=(0.86, 1.0, 1.0))
+    d = npv.optimise_job(npv.OptimisationJob(brisk, "N", 7))
+    assert d["meta"]["pace_fallback"] is True
+    assert seen[0] == npv.so.strategy_weights("N", 0.86) and seen[1] == median
+    seen.clear()
+    feasible_at_median[0] = False
+    with pytest.raises(npv.NominalMotionError, match="no feasible start"):  # at the median pace: no second try
+        npv.optimise_job(npv.OptimisationJob(replace(s, pace=(1.0, 1.0, 1.0)), "N", 7))
+    assert seen == [median]
