@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import struct
-import time
 from collections import Counter
 from types import SimpleNamespace
 
@@ -46,10 +45,8 @@ def test_stamp_problems() -> None:
 def test_an_oversized_marker_set_is_refused_before_any_decoding() -> None:
     assert len(cdr.decode_marker_set(marker_set_bytes(MAX_MARKERS)).names) == MAX_MARKERS
     big = marker_set_bytes(100_000)  # issue 13, item 11: stalled both nodes ~0.5 s in the fallback decoder
-    t = time.perf_counter()
-    with pytest.raises(MessageRejected):
+    with pytest.raises(MessageRejected, match=r"MarkerSet of \d+ bytes"):  # refused on its length, not parsed
         cdr.decode_marker_set(big)
-    assert time.perf_counter() - t < 0.05  # refused on its length, not parsed (generous bound, loaded machine)
     with pytest.raises(MessageRejected):
         cdr.decode_marker_set(marker_set_bytes(MAX_MARKERS + 1))
     with pytest.raises(MessageRejected):
