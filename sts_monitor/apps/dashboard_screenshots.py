@@ -130,14 +130,7 @@ def capture_offline_screenshots(states: Sequence[BalanceSample], alerts: Sequenc
     the first labelled failure the table marks caught, ``failure_table`` the end of the first labelled
     failure, ``danger`` the first DANGER prediction of any trial.
     """
-    table = TrialTable(max_rows=100_000, max_items=10_000_000)
-    for e in truth:
-        table.on_truth_event(e)
-    for e in events:
-        table.on_monitor_event(e)
-    for a in alerts:
-        table.on_alert(a)
-    table.note_progress(2**62)
+    table = TrialTable.of_complete_run(truth, events, alerts)
     rows = table.rows()
     summaries = {r.trial_id: s for r, s in zip(rows, table.export())}
     moments: dict[str, int] = {}

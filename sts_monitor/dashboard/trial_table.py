@@ -27,6 +27,7 @@ import bisect
 import json
 import math
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -128,6 +129,21 @@ class TrialTable:
         self._built: tuple[int, list[TrialRow]] = (-1, [])
         self.progress_ns = -(2**63)      # newest stamp the monitor has published (any topic)
         self._next_end: int | None = None  # the earliest window end the monitor has not passed yet
+
+    @classmethod
+    def of_complete_run(cls, truth: Iterable[EventSample], events: Iterable[EventSample],
+                        alerts: Iterable[AlertSample]) -> TrialTable:
+        """The table of a finished run (a replay or a recorded session): every labelled event, event
+        and alert kept (no display caps) and every window judged."""
+        table = cls(max_rows=100_000, max_items=10_000_000)
+        for e in truth:
+            table.on_truth_event(e)
+        for e in events:
+            table.on_monitor_event(e)
+        for a in alerts:
+            table.on_alert(a)
+        table.note_progress(2**62)  # the run is complete: every window has been judged
+        return table
 
     # -- inputs ---------------------------------------------------------------------------------
     def on_truth_event(self, e: EventSample) -> None:

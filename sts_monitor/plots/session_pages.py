@@ -65,14 +65,7 @@ def write_session_report(states: Sequence[BalanceSample], alerts: Sequence[Alert
     """Write ``index.html`` and ``trial_<id>.html`` (+ PNG) per labelled trial into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    table = TrialTable(max_rows=100_000, max_items=10_000_000)
-    for e in truth:
-        table.on_truth_event(e)
-    for e in events:
-        table.on_monitor_event(e)
-    for a in alerts:
-        table.on_alert(a)
-    table.note_progress(2**62)  # a replay is complete: every window has been judged
+    table = TrialTable.of_complete_run(truth, events, alerts)
     rows, summaries = table.rows(), table.export()
     stamps = [s.stamp_ns for s in states]
     pages: list[Path] = []
