@@ -281,12 +281,6 @@ def quadrature_grid(n_grid: int) -> tuple[Array, Array]:
     return t, w
 
 
-def _take(dyn: tlm.InverseDynamicsResult, idx: Array) -> tlm.InverseDynamicsResult:
-    """The samples ``idx`` of the time axis (axis 1) of a batched inverse-dynamics result."""
-    kw = {k: v[:, idx] for k, v in dyn.__dict__.items()}
-    return tlm.InverseDynamicsResult(**kw)
-
-
 def _path_values(times: Array, values: Array, t: Array) -> tuple[Array, Array, Array]:
     """:func:`bezier.evaluate_time_path` for a batch, each distinct row evaluated once.
 
@@ -303,6 +297,125 @@ def _path_values(times: Array, values: Array, t: Array) -> tuple[Array, Array, A
     return v[inv], dv[inv], ddv[inv]
 
 
+def control_samples(layout: PathLayout, p: Array, n_grid: int) -> tuple[Array, Array, Array]:
+    """The controls (hip X, hip Y, HAT angle) of a batch ``p`` (B, size) and their first two time
+    derivatives, each (B, n_grid + 2, 3): the quadrature grid of the motion component, then static
+    sitting and static standing (zero rates)."""
+    p = np.atleast_2d(p)
+    b = p.shape[0]
+    times, values = layout.unpack(p)
+    tq, _ = quadrature_grid(n_grid)
+    if len({tk.shape[1] for tk in times}) == 1:  # one evaluation for the three paths (fewer numpy calls)
+        v, dv, ddv = _path_values(np.concatenate(times), np.concatenate(values), tq)
+        x, dx, ddx = (np.stack(np.split(a, 3), axis=-1) for a in (v, dv, ddv))
+    else:
+        out = [_path_values(tk, vk, tq) for tk, vk in zip(times, values)]
+        x, dx, ddx = (np.stack([o[i] for o in out], axis=-1) for i in range(3))
+    post = layout.postures
+    sit = np.broadcast_to(np.array([post.x_sit, post.y_sit, post.hat_sit]), (b, 3))
+    stand = np.stack([p[:, 0], post.y_stand(p[:, 0]), np.full(b, post.hat_stand)], axis=-1)
+    xa = np.concatenate([x, sit[:, None], stand[:, None]], axis=1)
+    za = np.zeros((b, 2, 3))
+    return xa, np.concatenate([dx, za], axis=1), np.concatenate([ddx, za], axis=1)
+
+
+@dataclass
+class PointTerms:
+    """What the cost and the constraints need at each sample, each (B, K, ...): a function of that
+    sample's controls alone (no coupling between samples), so its derivatives are local.
+
+    ``net`` the net joint moments (eq. 5's integrand before squaring), ``eq4`` eq. 4's integrand,
+    ``feasible`` (6) the foot and workspace constraints, ``strong`` (6) the active moments within the
+    strength (upper then lower), ``passive`` (3) the range of motion, ``static`` / ``momentum`` the
+    strategy constraints (``None`` when off), ``com_acc`` the CoM acceleration (QS cost; ``None`` when off).
+    """
+
+    net: Array
+    eq4: Array
+    feasible: Array
+    strong: Array
+    passive: Array
+    static: Array | None = None
+    momentum: Array | None = None
+    com_acc: Array | None = None
+
+    def fields(self) -> dict[str, Array]:
+        return {k: v for k, v in self.__dict__.items() if v is not None}
+
+
+def point_terms(body: tlm.ThreeLinkBody, seat_height: float, weights: CostWeights, xa: Array, dxa: Array, ddxa: Array
+                ) -> PointTerms:
+    """:class:`PointTerms` at samples of the controls ``xa, dxa, ddxa`` (..., 3)."""
+    th, dth, ddth, reach = tlm.controls_to_joint_space(body, xa, dxa, ddxa)
+    dyn = tlm.inverse_dynamics(body, th, dth, ddth, seat_height)
+    # eq. 5 on the net joint moments of inverse dynamics (the paper's A_M, K_M, H_M): passive elastic
+    # moments are no free spring for the optimiser (with the active moments alone it straightens the
+    # knees under a flexed trunk, using hamstring tension to raise it)
+    feas = feasibility(body, xa, dyn)
+    # joint moments within the subject's strength (joint_strength.JointStrength, Anderson et al. 2007)
+    lo, hi = body.strength_bounds(th, dth)
+    lo, hi = (1.0 - STRENGTH_MARGIN) * lo, (1.0 - STRENGTH_MARGIN) * hi
+    mgl = body.mass * tlm.G * (body.lengths[0] + body.lengths[1])
+    strong = np.concatenate([(hi - dyn.tau) / mgl, (dyn.tau - lo) / mgl], axis=-1)
+    # postures within the normal passive range of motion (PASSIVE_LIMIT per leg)
+    per_leg = np.abs(pm.elastic_moments(th)) / pm.LEGS
+    out = PointTerms(dyn.tau_total, _eq4(reach, dyn, weights), feas, strong, (PASSIVE_LIMIT - per_leg) / PASSIVE_LIMIT)
+    if weights.accel > 0.0 or weights.static or weights.momentum:
+        c, _, ca = tlm.com_state(body, th, dth, ddth)
+        seat = dyn.seat[..., 1] / (body.mass * tlm.G)
+        if weights.accel > 0.0:
+            out.com_acc = ca
+        if weights.static:
+            # relaxed (+10) where the seat still carries the body: a smooth switch
+            loaded = np.clip(seat / QS_UNLOADED, 0.0, 1.0)
+            g = np.minimum(c[..., 0] - (body.heel + QS_BOS_MARGIN), (body.mtp - QS_BOS_MARGIN) - c[..., 0]) / 0.05
+            out.static = g + 10.0 * loaded
+        if weights.momentum:
+            # relaxed (+10) once the seat carries less than MT_SEAT_LOAD
+            carried = np.clip(seat / MT_SEAT_LOAD, 0.0, 1.0)
+            out.momentum = (body.heel - MT_MARGIN - c[..., 0]) / 0.05 + 10.0 * (1.0 - carried)
+    return out
+
+
+def constraint_rows(pt: PointTerms, n_grid: int) -> Array:
+    """The hard constraints (B, m) from point terms (or from their derivatives: a linear selection).
+
+    Foot, workspace, strength and range of motion on the grid and at standing (sitting is fixed),
+    the strategy constraints on the grid.
+    """
+    idx = np.r_[0:n_grid, n_grid + 1]
+    b = pt.net.shape[0]
+    cons = [pt.feasible[:, idx].reshape(b, -1), pt.strong[:, idx, :3].reshape(b, -1),
+            pt.strong[:, idx, 3:].reshape(b, -1), pt.passive[:, idx].reshape(b, -1)]
+    cons += [a[:, :n_grid] for a in (pt.static, pt.momentum) if a is not None]
+    return np.concatenate(cons, axis=1)
+
+
+def sample_weights(n_grid: int) -> tuple[Array, Array]:
+    """Integration weights: of the grid alone (n_grid,) and of grid, sitting and standing (n_grid + 2,)."""
+    _, wq = quadrature_grid(n_grid)
+    return wq, np.concatenate([wq, [mot.T_SIT_END, mot.WINDOW - mot.T_STAND_START]])
+
+
+def terms_from_points(body: tlm.ThreeLinkBody, pt: PointTerms, weights: CostWeights, n_grid: int,
+                      errors_only: bool = False) -> CostTerms:
+    """Eqs. 4-6, the torque-rate and strategy terms and the constraints from the point terms."""
+    tq, _ = quadrature_grid(n_grid)
+    wq, wall = sample_weights(n_grid)
+    net = pt.net
+    b = net.shape[0]
+    torque = np.sum(wall * np.sum(net**2, axis=-1), axis=-1)
+    error = np.sum(wall * pt.eq4, axis=-1)
+    rate = np.zeros(b)
+    strategy = np.zeros(b)
+    if not errors_only and weights.torque_rate > 0.0:
+        h = tq[1] - tq[0]
+        rate = weights.torque_rate * np.sum(np.diff(net[:, :n_grid], axis=1) ** 2, axis=(1, 2)) / h
+    if pt.com_acc is not None and not errors_only:
+        strategy = weights.accel * body.mass**2 * np.sum(wq * np.sum(pt.com_acc[:, :n_grid] ** 2, axis=-1), axis=-1)
+    return CostTerms(torque, error, rate, strategy, constraint_rows(pt, n_grid))
+
+
 def cost_terms(
     body: tlm.ThreeLinkBody, layout: PathLayout, p: Array, weights: CostWeights, n_grid: int = 121,
     errors_only: bool = False,
@@ -315,61 +428,6 @@ def cost_terms(
     first difference on that grid. ``errors_only`` skips the rate and strategy terms (the
     feasible-start phase minimises the violations alone).
     """
-    p = np.atleast_2d(p)
-    b = p.shape[0]
-    times, values = layout.unpack(p)
-    tq, wq = quadrature_grid(n_grid)
-    if len({tk.shape[1] for tk in times}) == 1:  # one evaluation for the three paths (fewer numpy calls)
-        v, dv, ddv = _path_values(np.concatenate(times), np.concatenate(values), tq)
-        x, dx, ddx = (np.stack(np.split(a, 3), axis=-1) for a in (v, dv, ddv))
-    else:
-        out = [_path_values(tk, vk, tq) for tk, vk in zip(times, values)]
-        x, dx, ddx = (np.stack([o[i] for o in out], axis=-1) for i in range(3))
-    post = layout.postures
-    sit = np.broadcast_to(np.array([post.x_sit, post.y_sit, post.hat_sit]), (b, 3))
-    stand = np.stack([p[:, 0], post.y_stand(p[:, 0]), np.full(b, post.hat_stand)], axis=-1)
-    # static sitting and standing appended as two extra "samples" with zero rates
-    xa = np.concatenate([x, sit[:, None], stand[:, None]], axis=1)
-    za = np.zeros((b, 2, 3))
-    dxa = np.concatenate([dx, za], axis=1)
-    ddxa = np.concatenate([ddx, za], axis=1)
-    th, dth, ddth, reach = tlm.controls_to_joint_space(body, xa, dxa, ddxa)
-    dyn = tlm.inverse_dynamics(body, th, dth, ddth, layout.seat_height)
-    wall = np.concatenate([wq, [mot.T_SIT_END, mot.WINDOW - mot.T_STAND_START]])
-    # eq. 5 on the net joint moments of inverse dynamics (the paper's A_M, K_M, H_M): passive elastic
-    # moments are no free spring for the optimiser (with the active moments alone it straightens the
-    # knees under a flexed trunk, using hamstring tension to raise it)
-    net = dyn.tau_total
-    torque = np.sum(wall * np.sum(net**2, axis=-1), axis=-1)
-    error = np.sum(wall * _eq4(reach, dyn, weights), axis=-1)
-    idx = np.r_[0:n_grid, n_grid + 1]  # the grid and standing (sitting is fixed)
-    cons = [feasibility(body, xa[:, idx], _take(dyn, idx)).reshape(b, -1)]
-    # joint moments within the subject's strength (joint_strength.JointStrength, Anderson et al. 2007)
-    lo, hi = body.strength_bounds(th[:, idx], dth[:, idx])
-    lo, hi = (1.0 - STRENGTH_MARGIN) * lo, (1.0 - STRENGTH_MARGIN) * hi
-    mgl = body.mass * tlm.G * (body.lengths[0] + body.lengths[1])
-    tau = dyn.tau[:, idx]
-    cons += [((hi - tau) / mgl).reshape(b, -1), ((tau - lo) / mgl).reshape(b, -1)]
-    # postures within the normal passive range of motion (PASSIVE_LIMIT per leg)
-    per_leg = np.abs(pm.elastic_moments(th[:, idx])) / pm.LEGS
-    cons.append(((PASSIVE_LIMIT - per_leg) / PASSIVE_LIMIT).reshape(b, -1))
-    rate = np.zeros(b)
-    strategy = np.zeros(b)
-    if not errors_only and weights.torque_rate > 0.0:
-        h = tq[1] - tq[0]
-        rate = weights.torque_rate * np.sum(np.diff(net[:, :n_grid], axis=1) ** 2, axis=(1, 2)) / h
-    if weights.accel > 0.0 or weights.static or weights.momentum:
-        c, _, ca = tlm.com_state(body, th[:, :n_grid], dth[:, :n_grid], ddth[:, :n_grid])
-        seat = dyn.seat[:, :n_grid, 1] / (body.mass * tlm.G)
-        if weights.accel > 0.0 and not errors_only:
-            strategy = weights.accel * body.mass**2 * np.sum(wq * np.sum(ca**2, axis=-1), axis=-1)
-        if weights.static:
-            # relaxed (+10) where the seat still carries the body: a smooth switch
-            loaded = np.clip(seat / QS_UNLOADED, 0.0, 1.0)
-            g = np.minimum(c[..., 0] - (body.heel + QS_BOS_MARGIN), (body.mtp - QS_BOS_MARGIN) - c[..., 0]) / 0.05
-            cons.append(g + 10.0 * loaded)
-        if weights.momentum:
-            # relaxed (+10) once the seat carries less than MT_SEAT_LOAD
-            carried = np.clip(seat / MT_SEAT_LOAD, 0.0, 1.0)
-            cons.append((body.heel - MT_MARGIN - c[..., 0]) / 0.05 + 10.0 * (1.0 - carried))
-    return CostTerms(torque, error, rate, strategy, np.concatenate(cons, axis=1))
+    xa, dxa, ddxa = control_samples(layout, p, n_grid)
+    pt = point_terms(body, layout.seat_height, weights, xa, dxa, ddxa)
+    return terms_from_points(body, pt, weights, n_grid, errors_only)

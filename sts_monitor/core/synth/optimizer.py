@@ -6,8 +6,10 @@ degree (eq. 7) and minimise again, "until successive solutions demonstrate conve
 routine stops when an elevation lowers the cost by less than ``rtol`` (default 1 %) of it -- a
 stopping rule on the cost; ``max_degree`` is only a safety cap, and a result that reaches it
 unconverged says so (``OptimalMotion.converged``). scipy's SLSQP replaces MATLAB's fmincon;
-gradients are forward differences evaluated as one vectorised batch, values alone for the line
-search.
+values alone for the line search.
+Gradients: the chain rule through the samples (:mod:`cost_gradient`: the three-link model
+differentiated at each sample in its nine controls, the paths in their parameters), the batch of
+forward differences only where a value is not finite (``gradient_method="batch"`` forces it).
 
 How the paper's requirements are met:
 
@@ -32,6 +34,7 @@ Norman-Gerum V., McPhee J. J. Biomech. Eng., eqs. 1-11 and Fig. 3.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -39,6 +42,7 @@ from numpy.typing import NDArray
 from scipy import optimize
 
 from sts_monitor.core.synth import motion as mot
+from sts_monitor.core.synth import cost_gradient as cg
 from sts_monitor.core.synth import motion_cost as mc
 from sts_monitor.core.synth import three_link_model as tlm
 from sts_monitor.core.synth.motion_cost import STRATEGIES, CostWeights, PathLayout, strategy_weights
@@ -74,6 +78,7 @@ class OptimizationStep:
     iterations: int
     feasible: bool = True
     duration: float = float("nan")  # event-defined duration of the pass's motion [s]
+    cpu_s: float = float("nan")  # CPU time of the pass (its SLSQP run) [s]
 
 
 @dataclass
@@ -100,15 +105,17 @@ class OptimalMotion:
 
 
 class _Batch:
-    """Cost and constraints with forward-difference gradients.
+    """Cost and constraints with their gradients for SLSQP.
 
-    Values are evaluated for the point alone (SLSQP's line search asks for many); gradients from one
-    batched evaluation of the ``size`` perturbations.
+    Values are evaluated for the point alone (SLSQP's line search asks for many); gradients by the
+    chain rule through the samples (:mod:`cost_gradient`), or from one batched evaluation of the
+    ``size`` forward perturbations (``gradient_method="batch"``, and wherever a value is not finite).
     """
 
     def __init__(self, body: tlm.ThreeLinkBody, layout: PathLayout, weights: CostWeights, n_grid: int, phase: str,
-                 h: float = 1e-6) -> None:
+                 h: float = cg.H, gradient_method: str = "chain") -> None:
         self.body, self.layout, self.weights, self.n_grid, self.phase, self.h = body, layout, weights, n_grid, phase, h
+        self.gradient_method = gradient_method
         self.scale = (body.mass * tlm.G * (body.lengths[0] + body.lengths[1])) ** 2
         self._vkey: bytes | None = None
         self._gkey: bytes | None = None
@@ -138,9 +145,16 @@ class _Batch:
         if key == self._gkey:
             return
         self._value(p)
-        f, c = self._objective(self._terms(p + self.h * np.eye(p.size)))
-        self.df = (f - self.f) / self.h
-        self.dc = ((c - self.c) / self.h).T
+        g = None
+        if self.gradient_method == "chain":
+            g = cg.cost_gradient(self.body, self.layout, p, self.weights, self.n_grid, self.phase == "feasible")
+        if g is not None:
+            self.df = g.d_violation if self.phase == "feasible" else g.d_objective / self.scale
+            self.dc = g.d_constraints
+        else:  # the batch of P perturbations (also where the chain rule meets a non-finite value)
+            f, c = self._objective(self._terms(p + self.h * np.eye(p.size)))
+            self.df = (f - self.f) / self.h
+            self.dc = ((c - self.c) / self.h).T
         self._gkey = key
 
     def value(self, p: Array) -> float:
@@ -161,13 +175,13 @@ class _Batch:
 
 
 def _minimize(body: tlm.ThreeLinkBody, layout: PathLayout, p0: Array, weights: CostWeights, phase: str,
-              maxiter: int, n_grid: int) -> tuple[Array, int]:
+              maxiter: int, n_grid: int, gradient: str = "chain") -> tuple[Array, int]:
     """One SLSQP pass. ``phase='feasible'`` minimises the squared violations (the paper's
     initial problem on eq. 4); ``phase='optimal'`` minimises the cost subject to the constraints.
     A pass that ends worse than it started keeps its start."""
     bounds = layout.bounds()
     p0 = np.clip(p0, [b[0] for b in bounds], [b[1] for b in bounds])
-    batch = _Batch(body, layout, weights, n_grid, phase)
+    batch = _Batch(body, layout, weights, n_grid, phase, gradient_method=gradient)
     if phase == "feasible":
         f0 = batch.value(p0)
         if f0 == 0.0:
@@ -234,13 +248,13 @@ def _prepare(body: tlm.ThreeLinkBody, seat_height: float, foot_shift: float,
     return paths
 
 
-def _pass_step(body: tlm.ThreeLinkBody, layout: PathLayout, p: Array, weights: CostWeights, n_grid: int, nit: int
-               ) -> OptimizationStep:
+def _pass_step(body: tlm.ThreeLinkBody, layout: PathLayout, p: Array, weights: CostWeights, n_grid: int, nit: int,
+               cpu_s: float = float("nan")) -> OptimizationStep:
     terms = mc.cost_terms(body, layout, p[None], weights, n_grid)
     t = np.arange(0.0, mot.WINDOW + 0.0025, 0.005)
     dur = mot.motion_events(mot.evaluate_motion(body, layout.paths(p), t), body.ankle_height).duration
     return OptimizationStep(layout.degrees, float(terms.total[0]), float(terms.torque[0]), float(terms.error[0]), nit,
-                            bool(terms.error[0] == 0.0), dur)
+                            bool(terms.error[0] == 0.0), dur, cpu_s)
 
 
 def optimize_sts(
@@ -256,6 +270,7 @@ def optimize_sts(
     initial_duration: float = 3.5,
     polish: int = 2,
     weights: CostWeights | None = None,
+    gradient: str = "chain",
 ) -> OptimalMotion:
     """Find the optimal sit-to-stand of a body from a seat (Norman-Gerum & McPhee Fig. 3).
 
@@ -284,6 +299,8 @@ def optimize_sts(
         between the quadrature points (checked on a 1 ms grid).
     weights : CostWeights, optional
         Override the strategy's weights (experiments, the seat study's calibration).
+    gradient : {"chain", "batch"}
+        How SLSQP's gradients are formed (module docstring); "batch" is the previous method (benches).
 
     Returns
     -------
@@ -298,14 +315,15 @@ def optimize_sts(
     layout = PathLayout(paths.degrees, paths.postures, seat_height)
     p = layout.pack(paths)
     # 1. feasible start: reduce the errors of eq. 4 (the constraint violations) until they vanish
-    p, _ = _minimize(body, layout, p, w, "feasible", maxiter, n_grid)
+    p, _ = _minimize(body, layout, p, w, "feasible", maxiter, n_grid, gradient)
     history: list[OptimizationStep] = []
     best: tuple[mot.MotionPaths, OptimizationStep] | None = None
     prev = np.inf
     converged = False
     while True:
-        p, nit = _minimize(body, layout, p, w, "optimal", maxiter, n_grid)
-        step = _pass_step(body, layout, p, w, n_grid, nit)
+        c0 = time.process_time()
+        p, nit = _minimize(body, layout, p, w, "optimal", maxiter, n_grid, gradient)
+        step = _pass_step(body, layout, p, w, n_grid, nit, time.process_time() - c0)
         history.append(step)
         if best is None or (not step.feasible, step.cost) < (not best[1].feasible, best[1].cost):
             best = (layout.paths(p), step)
@@ -326,8 +344,9 @@ def optimize_sts(
             break
         grid = 2 * grid - 1
         layout = PathLayout(paths.degrees, paths.postures, seat_height)
-        p, nit = _minimize(body, layout, layout.pack(paths), w, "optimal", maxiter, grid)
-        history.append(_pass_step(body, layout, p, w, grid, nit))
+        c0 = time.process_time()
+        p, nit = _minimize(body, layout, layout.pack(paths), w, "optimal", maxiter, grid, gradient)
+        history.append(_pass_step(body, layout, p, w, grid, nit, time.process_time() - c0))
         paths = layout.paths(p)
     history[-1].feasible = is_feasible(body, paths, dt=0.001)
     paths.meta.update({"strategy": strategy, "foot_shift": foot_shift, "converged": converged,
