@@ -62,6 +62,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="folder: optimise the natural rise of a 1.65 m, 60 kg female from 42/46/51 cm seats "
                         "(Norman-Gerum & McPhee; two starts, 3.5 s and 2 s) and write seat_study.json/.md and "
                         "seat_study_joint_angles.png; no bag needed")
+    p.add_argument("--workers", type=int, default=2,
+                   help="processes optimising the nominal motions and simulating the subjects' trials (the result does not depend on it)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
@@ -151,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     if step < 1.0 or abs(step - round(step)) > 1e-9:
         raise CommandError(f"--frame-rate {args.frame_rate:g} Hz must divide the simulation's 480 Hz (480, 240, 160, 120, ...)")
     show = _progress(args.quiet)
-    sim = simulate_to_bag(cfg, args.out, args.cache_dir, args.max_degree, args.frame_rate, noise, show)
+    sim = simulate_to_bag(cfg, args.out, args.cache_dir, args.max_degree, args.frame_rate, noise, show, args.workers)
     if not args.quiet:
         sys.stderr.write("\n")
     session = sim.session

@@ -49,11 +49,14 @@ class SimulatedBag:
 
 def simulate_to_bag(config: sp.SessionConfig, out: Path, cache_dir: Path | None, max_degree: int = so.MAX_DEGREE,
                     frame_rate: float = 480.0, marker_noise: tuple[float, float] | None = None,
-                    progress: Progress | None = None) -> SimulatedBag:
-    """Simulate the session of ``config`` (nominal motions cached in ``cache_dir``) and write it to ``out``."""
+                    progress: Progress | None = None, workers: int = 2) -> SimulatedBag:
+    """Simulate the session of ``config`` (nominal motions cached in ``cache_dir``) and write it to ``out``.
+
+    ``workers`` processes optimise the missing nominal motions and simulate the subjects' trials; the
+    session does not depend on it."""
     t0 = time.monotonic()
-    provider = make_cached_provider(cache_dir, max_degree, config)
-    session = ss.simulate_session(config, provider, progress=progress, shifted=provider.shifted)
+    provider = make_cached_provider(cache_dir, max_degree, config, workers=workers)
+    session = ss.simulate_session(config, provider, progress=progress, shifted=provider.shifted, workers=workers)
     simulate_s = time.monotonic() - t0
     written = write_session(session, out, progress=progress, frame_rate=frame_rate, marker_noise=marker_noise)
     return SimulatedBag(session, written, simulate_s)

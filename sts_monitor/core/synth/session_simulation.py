@@ -8,6 +8,8 @@ re-optimised); the tracking controller absorbs the difference.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -93,6 +95,7 @@ def simulate_session(
     gains: pt.ControllerGains = pt.ControllerGains(),
     rules: pt.OutcomeRules = pt.OutcomeRules(),
     shifted: ShiftedProvider | None = None,
+    workers: int = 1,
 ) -> SimulatedSession:
     """Plan and simulate a session.
 
@@ -107,6 +110,10 @@ def simulate_session(
         ``(body, subject, strategy, foot_shift) -> MotionPaths`` of foot-shift trials; default the
         nominal motion re-posed for the feet (:func:`shifted_paths`). A foot position it refuses is
         left out (``SimulatedSession.excluded``).
+    workers : int
+        Processes simulating the subjects' trials (each subject's trials are one batch, the same
+        computation in whichever process: the session does not depend on ``workers``). The nominal
+        motions are asked for first, in this process, subject by subject.
 
     Returns
     -------
@@ -118,63 +125,86 @@ def simulate_session(
     plans = [sp.plan_trials(config, s, i) for i, s in enumerate(subjects)]
     total = sum(len(p) for p in plans)
     done = 0
+    batches: list[tuple[tlm.ThreeLinkBody, list[pt.TrialSpec], list[sp.PlannedTrial]]] = []
+    for subject, trials in zip(subjects, plans):
+        specs, kept, skipped = _subject_trials(session, subject, trials, nominal, shifted, progress, done, total)
+        done += skipped
+        batches.append((subject_body(subject), specs, kept))
     k = 0
-    for si, (subject, trials) in enumerate(zip(subjects, plans)):
-        body = subject_body(subject)
-        motions: dict[str, mot.MotionPaths] = {}
-        for st in config.strategies:
-            if progress:
-                progress(f"optimising {subject.subject} {st}", done, total)
-            try:
-                motions[st] = nominal(body, subject, st)
-            except StsMonitorError as exc:  # one subject's infeasible motion must not lose the session
-                session.skipped[f"{subject.subject}_{st}"] = str(exc)
-                if progress:
-                    progress(f"skipping {subject.subject} {st}: {exc}", done, total)
-                continue
-            session.nominal_durations[f"{subject.subject}_{st}"] = nominal_events(body, motions[st]).duration
-        dropped = [p for p in trials if p.strategy not in motions]
-        trials = [p for p in trials if p.strategy in motions]
-        done += len(dropped)
-        specs = []
-        kept = []
-        for plan in trials:
-            if plan.foot_shift == 0.0:
-                paths = motions[plan.strategy]
-            elif shifted is None:
-                paths = shifted_paths(body, motions[plan.strategy], plan.foot_shift)
-            else:
-                try:
-                    paths = shifted(body, subject, plan.strategy, plan.foot_shift)
-                except StsMonitorError as exc:
-                    session.excluded[plan.trial_id] = str(exc)
-                    done += 1
-                    continue
-            ev = nominal_events(body, paths)
-            if not (0.3 < ev.duration < 4.5):
-                raise pt.TrialSimulationError(
-                    f"nominal motion of {subject.subject} {plan.strategy} has duration {ev.duration:.3f} s; "
-                    "the optimisation failed (clear the nominal cache or change --max-degree)")
-            spec = pt.TrialSpec(plan.trial_id, paths, ev, scale=plan.tempo, pre=plan.pre, reaction_time=plan.reaction_time)
-            if plan.condition == "cable_pull":
-                onset = spec.true_onset + plan.pull_percent * spec.true_duration
-                spec.pull = cp.CablePull(round(onset, 6), plan.peak_force, plan.direction)
-            specs.append(spec)
-            kept.append(plan)
-        trials = kept
-        if progress:
-            progress(f"simulating {subject.subject} ({len(specs)} trials)", done, total)
-        results = pt.simulate_trials(body, specs, gains, rules) if specs else []
-        for plan, res in zip(trials, results):
+    for si, (results, (body, specs, kept)) in enumerate(zip(_simulate_batches(batches, gains, rules, workers), batches)):
+        subject = subjects[si]
+        for plan, res in zip(kept, results):
             session.trials.append(SimulatedTrial(plan, subject, body, res, si, k))
             k += 1
-        done += len(trials)
+        done += len(kept)
         if progress:
-            progress(f"simulated {subject.subject}", done, total)
+            progress(f"simulated {subject.subject} ({len(specs)} trials)", done, total)
     if not session.trials:
         raise pt.TrialSimulationError(
             "no trial could be simulated: " + "; ".join(f"{k}: {v}" for k, v in session.skipped.items()))
     return session
+
+
+def _subject_trials(session: SimulatedSession, subject: sp.SubjectSpec, trials: list[sp.PlannedTrial],
+                    nominal: NominalProvider, shifted: ShiftedProvider | None,
+                    progress: Callable[[str, int, int], None] | None, done: int, total: int
+                    ) -> tuple[list[pt.TrialSpec], list[sp.PlannedTrial], int]:
+    """The trial specs of one subject (its nominal motions asked for), the plans they belong to and
+    how many planned trials were dropped (no nominal motion, or a foot position left out)."""
+    body = subject_body(subject)
+    motions: dict[str, mot.MotionPaths] = {}
+    for st in session.config.strategies:
+        if progress:
+            progress(f"optimising {subject.subject} {st}", done, total)
+        try:
+            motions[st] = nominal(body, subject, st)
+        except StsMonitorError as exc:  # one subject's infeasible motion must not lose the session
+            session.skipped[f"{subject.subject}_{st}"] = str(exc)
+            if progress:
+                progress(f"skipping {subject.subject} {st}: {exc}", done, total)
+            continue
+        session.nominal_durations[f"{subject.subject}_{st}"] = nominal_events(body, motions[st]).duration
+    dropped = sum(p.strategy not in motions for p in trials)
+    specs: list[pt.TrialSpec] = []
+    kept: list[sp.PlannedTrial] = []
+    for plan in (p for p in trials if p.strategy in motions):
+        if plan.foot_shift == 0.0:
+            paths = motions[plan.strategy]
+        elif shifted is None:
+            paths = shifted_paths(body, motions[plan.strategy], plan.foot_shift)
+        else:
+            try:
+                paths = shifted(body, subject, plan.strategy, plan.foot_shift)
+            except StsMonitorError as exc:
+                session.excluded[plan.trial_id] = str(exc)
+                dropped += 1
+                continue
+        ev = nominal_events(body, paths)
+        if not (0.3 < ev.duration < 4.5):
+            raise pt.TrialSimulationError(
+                f"nominal motion of {subject.subject} {plan.strategy} has duration {ev.duration:.3f} s; "
+                "the optimisation failed (clear the nominal cache or change --max-degree)")
+        spec = pt.TrialSpec(plan.trial_id, paths, ev, scale=plan.tempo, pre=plan.pre, reaction_time=plan.reaction_time)
+        if plan.condition == "cable_pull":
+            onset = spec.true_onset + plan.pull_percent * spec.true_duration
+            spec.pull = cp.CablePull(round(onset, 6), plan.peak_force, plan.direction)
+        specs.append(spec)
+        kept.append(plan)
+    return specs, kept, dropped
+
+
+def _simulate_batches(batches: list[tuple[tlm.ThreeLinkBody, list[pt.TrialSpec], list[sp.PlannedTrial]]],
+                      gains: pt.ControllerGains, rules: pt.OutcomeRules, workers: int) -> Iterator[list[pt.TrialResult]]:
+    """Each subject's trials simulated as one batch, in order; in a pool when ``workers > 1``."""
+    todo = [(body, specs) for body, specs, _ in batches]
+    if workers <= 1 or sum(bool(s) for _, s in todo) <= 1:
+        for body, specs in todo:
+            yield pt.simulate_trials(body, specs, gains, rules) if specs else []
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(pt.simulate_trials, body, specs, gains, rules) if specs else None for body, specs in todo]
+        for fut in futures:
+            yield fut.result() if fut is not None else []
 
 
 def _tally(trials: list[SimulatedTrial]) -> dict:

@@ -215,3 +215,15 @@ def test_the_summary_compares_a_session_with_holmes():
     assert high.n == 2 and high.ours in (0.0, 0.5, 1.0)
     assert rows["foot-shift failures [count]"].n == 1
     assert all(r.line().split()[0] in ("ok", "MISS") or r.met is None for r in rows.values())
+
+
+def test_trials_simulated_in_a_pool_are_those_of_one_process():
+    cfg = sp.SessionConfig(seed=7, n_subjects=2, strategies=("N",), n_nominal=1, foot_shifts=(), levels=("high",),
+                           pulls_per_direction=1, seat_height=0.46)
+    one = ss.simulate_session(cfg, fast_nominal)
+    two = ss.simulate_session(cfg, fast_nominal, workers=2)
+    assert [t.plan.trial_id for t in one.trials] == [t.plan.trial_id for t in two.trials]
+    assert len({t.subject.subject for t in two.trials}) == 2
+    for a, b in zip(one.trials, two.trials):
+        assert (a.result.outcome, a.subject_index, a.trial_index) == (b.result.outcome, b.subject_index, b.trial_index)
+        np.testing.assert_array_equal(a.result.theta, b.result.theta)
