@@ -300,10 +300,21 @@ def evaluate_session(bag: Path | str, profile: SubjectProfile, res: ReplayResult
     rows: list[Row] = []
     for tr in read_session([bag]).trials:
         lab = tr.labels
-        if lab is None or lab.strategy != strategy or tr.end_ns > index.last_ns:  # only trials the replay covered
-            continue
+        if lab is None or lab.strategy != strategy or _last_sample_ns(tr, res.com_source) > index.last_ns:
+            continue  # only trials the replay covered (not those cut off by --until)
         rows.append(_trial_row(tr, res, strategy, basin, template, table, profile.origin_lab, index))
     return {**_detection_summary(rows), "strategy": strategy, "trials": rows, **_prediction_summary(rows)}
+
+
+def _last_sample_ns(tr: RawTrial, com_source: str) -> int:
+    """Stamp of the trial's last sample of the stream the replay judged (its TRIAL_END if it has none).
+
+    A trial counts as covered by the replay when the replay reached its last sample, not its
+    TRIAL_END: the TRIAL_END is stamped after the last sample (1 ns in our simulated bags, whenever
+    the operator ends the trial in a lab), so comparing with it dropped the last trial of every bag.
+    """
+    t = tr.com_t if com_source == "com" else tr.marker_t
+    return tr.start_ns + int(round(float(t[-1]) * 1e9)) if len(t) else tr.end_ns
 
 
 def evaluate_by_strategy(bag: Path | str, profile: SubjectProfile, res: ReplayResult,
