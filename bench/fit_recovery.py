@@ -23,8 +23,14 @@ against the share of the box the offsets explore. Decomposition at the largest c
 (true X_T), the target set (true controller), the offsets alone (true slope). Slope errors of the
 plain regression (eq. 2.11), Definition 2.2 and the narrowest band show the feedback bias.
 
+Identifiability at the largest count: how often the offsets touch the box edge, whether a band of
+another slope is narrower than the band about the true slope (then the data cannot tell the truth
+from it), how much of X_T the final states span, and X_T fitted on its true axes (the extent alone).
+``--final-weight`` weighs each trial's pull toward a random point of X_T (larger: the final states
+fill X_T, as the real final states touch every face of the published X_T / 1.05 by construction).
+
 Run:  OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/fit_recovery.py [--controllers S01_N,S05_QS]
-      [--counts 5,10,20,50,200] [--explorations 0.25,0.5,0.75] [--workers 2]
+      [--counts 5,10,20,50,200] [--explorations 0.25,0.5,0.75] [--workers 2] [--final-weight 1]
 Last line: one JSON object (keys ib_support_err_median, ib_support_err_max, ib_true_in_fit,
 ib_fit_in_true at the largest count for today's fit; ``curve`` per count; the same for ``corrected``).
 """
@@ -52,7 +58,7 @@ from sts_monitor.core.basin.fitting import fit_input_bounds
 from sts_monitor.core.basin.input_bounds_band import band_about_slope, narrowest_band
 from sts_monitor.core.basin.known_controller_trials import TrialDesign, generate_trials
 from sts_monitor.core.basin.reference_data import STRATEGIES, SUBJECTS, StsSbReference
-from sts_monitor.core.basin.target_set import target_set
+from sts_monitor.core.basin.target_set import ENLARGE, target_set
 from sts_monitor.core.basin.zonotope import Zonotope
 from sts_monitor.core.calibration.basin_recovery import SupportReference, containment, unit_directions
 from sts_monitor.core.calibration.pipeline import FitSettings, fit_basins
@@ -76,6 +82,7 @@ class Config:
     pull_share: float
     seed: int
     ref: str
+    final_weight: float = TrialDesign.final_weight
 
 
 def stats(e: np.ndarray, rng: np.random.Generator) -> dict[str, Any]:
@@ -120,6 +127,40 @@ def shrunk(ctrl: InputBoundsController, rho: float) -> InputBoundsController:
     return InputBoundsController(ctrl.K, mid - rho * half, mid + rho * half, ctrl.mass)
 
 
+def identifiability(tr: list, offsets: np.ndarray, true: InputBoundsController, XT: Zonotope,
+                    band: InputBoundsController, sref: SupportReference) -> dict[str, Any]:
+    """What the trials can tell at all: how often the offsets touch the box, whether a band of another
+    slope is narrower than the true one, and how much of X_T the final states fill.
+
+    * ``saturated_share``: share of (trial, knot, axis) offsets within 0.1 % of the box edge;
+    * ``narrowest_over_true_width``: the narrowest enclosing band's width over the width of the band
+      about the true slope (both enclosing every input), median over knots and axes, and the share
+      of knot-axes where it is below 0.99 (there the data admit a narrower band of another slope,
+      which any width- or fit-minimising estimator prefers to the truth);
+    * ``xt_coverage``: per generator of the true X_T, the span of the final states' coordinates as
+      a share of the span 2/1.05 the 1.05 enlargement assumes (1 = both faces touched); min over
+      generators;
+    * ``xt_true_axes``: support error of the true controller with X_T fitted on the true X_T's own
+      axes (orientation known, extent from the final states) -- what the extent alone costs.
+    """
+    X = np.stack([t.states for t in tr])
+    U = np.stack([t.inputs for t in tr])
+    r = U - np.einsum("jai,nji->nja", true.K, X)
+    ratio = (band.b_ub - band.b_lb) / (r.max(axis=0) - r.min(axis=0))
+    gam = np.linalg.solve(XT.generators, (X[:, -1] - XT.center).T).T
+    cover = np.ptp(gam, axis=0) * ENLARGE / 2.0
+    axes = XT.generators / np.linalg.norm(XT.generators, axis=0)
+    p = X[:, -1] @ axes
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    box = Zonotope(axes @ ((lo + hi) / 2.0), axes * ((hi - lo) / 2.0 * ENLARGE))
+    e = np.abs(sref.errors(build_basin(true, box)))
+    return {"saturated_share": float((np.abs(offsets) > 0.999).mean()),
+            "narrowest_over_true_width": float(np.median(ratio)),
+            "narrower_share": float((ratio < 0.99).mean()),
+            "xt_coverage_min": float(cover.min()), "xt_coverage": cover.tolist(),
+            "xt_true_axes_median": float(np.median(e)), "xt_true_axes_max": float(e.max())}
+
+
 def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
     subj, strat, cfg = task
     t_start, c_start = time.perf_counter(), time.process_time()
@@ -134,7 +175,8 @@ def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
     c0, g0 = ref.naive_basin(subj, strat)
     Z0 = Zonotope(c0[0], g0[0] / 1.05)
     n_max = max(cfg.counts)
-    gen = generate_trials(true, XT, Z0, n_max, rng, TrialDesign(pull_share=cfg.pull_share), DURATIONS[strat])
+    gen = generate_trials(true, XT, Z0, n_max, rng, TrialDesign(pull_share=cfg.pull_share, final_weight=cfg.final_weight),
+                          DURATIONS[strat])
     tb = build_basin(true, XT)
     sref = SupportReference(tb, dirs)
     prior_K = population_slope(ref, strat, mass, exclude=(subj,))
@@ -185,6 +227,7 @@ def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
         b = gen.offsets[:, j]
         corr.extend(abs(float(np.corrcoef(b[:, a], xs[:, i])[0, 1])) for a in range(2) for i in range(4))
     out["offset_state_corr_median"] = float(np.median(corr))
+    out["identifiability"] = identifiability(tr, gen.offsets, true, XT, band, sref)
     # containment at the largest count
     if cfg.containment_steps > 0:
         steps = np.linspace(5, 195, cfg.containment_steps).round().astype(int)
@@ -201,7 +244,8 @@ def run_controller(task: tuple[int, str, Config]) -> dict[str, Any]:
     out["exploration"] = {}
     for rho in cfg.explorations:
         try:
-            g2 = generate_trials(true, XT, Z0, n_max, rng, TrialDesign(exploration=rho, pull_share=cfg.pull_share),
+            g2 = generate_trials(true, XT, Z0, n_max, rng, TrialDesign(exploration=rho, pull_share=cfg.pull_share,
+                                                                          final_weight=cfg.final_weight),
                                  DURATIONS[strat])
         except StsMonitorError as exc:
             out["errors"].append(f"exploration {rho}: {exc}")
@@ -318,6 +362,17 @@ def report_ib(results: list[dict[str, Any]], cfg: Config) -> dict[str, Any]:
     print(f"Slope error ||K - K_true|| / ||K_true|| (median over knots, then controllers) at n = {n_max}: "
           + ", ".join(f"{k} {100 * v:.1f} %" for k, v in se.items())
           + f"; median |corr(offset, state)| {corr:.2f}")
+    idf = {k: float(np.median([r["identifiability"][k] for r in results]))
+           for k in ("saturated_share", "narrowest_over_true_width", "narrower_share", "xt_coverage_min",
+                     "xt_true_axes_median")}
+    idf["xt_true_axes_max"] = float(max(r["identifiability"]["xt_true_axes_max"] for r in results))
+    print(f"Identifiability at n = {n_max} (medians over controllers): offsets within 0.1 % of the box edge "
+          f"{100 * idf['saturated_share']:.1f} % of samples; narrowest enclosing band / band about the true slope "
+          f"{idf['narrowest_over_true_width']:.3f} (below 0.99 at {100 * idf['narrower_share']:.0f} % of knot-axes: "
+          f"there a band of another slope is narrower than the truth); final states span "
+          f"{100 * idf['xt_coverage_min']:.0f} % of X_T along its least-filled generator; X_T on its true axes, "
+          f"extent from the final states: med {100 * idf['xt_true_axes_median']:.1f} max "
+          f"{100 * idf['xt_true_axes_max']:.1f} %")
     cont: dict[str, dict[str, float]] = {}
     for est in ("today", "corrected"):
         vals = [r["containment"][est] for r in results if est in r.get("containment", {})]
@@ -357,6 +412,7 @@ def report_ib(results: list[dict[str, Any]], cfg: Config) -> dict[str, Any]:
         "exploration": {rho: {k: (None if p is None else {kk: p[kk] for kk in ("median", "max", "max_out", "max_in")})
                               for k, p in v.items()} for rho, v in expl.items()},
         "slope_error": se, "offset_state_corr_median": corr, "n_controllers": len(results), "trials": n_max,
+        "identifiability": idf,
     }
 
 
@@ -431,6 +487,8 @@ def main() -> None:
     ap.add_argument("--models", default="ib,fffb,lqr", help="which controller models to recover")
     ap.add_argument("--lqr-controllers", default="S01_N,S02_MT,S03_QS,S06_N,S08_MT,S10_QS",
                     help="the LQR weight search is costly: these subject-strategies only ('all' for all)")
+    ap.add_argument("--final-weight", type=float, default=TrialDesign.final_weight,
+                    help="weight of the pull of each trial's final state toward a random point of X_T (larger fills X_T)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--ref", default=str(REF))
@@ -441,7 +499,8 @@ def main() -> None:
         sys.exit(2)
     cfg = Config(tuple(int(c) for c in a.counts.split(",")),
                  tuple(float(r) for r in a.explorations.split(",") if r.strip()), a.directions,
-                 a.containment_steps, a.containment_points, a.containment_lp, a.pull_share, a.seed, a.ref)
+                 a.containment_steps, a.containment_points, a.containment_lp, a.pull_share, a.seed, a.ref,
+                 a.final_weight)
     pairs = [(s, st) for st in STRATEGIES for s in SUBJECTS]
     if a.controllers != "all":
         want = set(a.controllers.split(","))
@@ -456,7 +515,7 @@ def main() -> None:
     else:
         explore = set(a.exploration_controllers.split(","))
     no_expl = Config(cfg.counts, (), cfg.directions, cfg.containment_steps, cfg.containment_points,
-                     cfg.containment_lp, cfg.pull_share, cfg.seed, cfg.ref)
+                     cfg.containment_lp, cfg.pull_share, cfg.seed, cfg.ref, cfg.final_weight)
     tasks: list[tuple[str, Any]] = [("ib", (s, st, cfg if f"S{s:02d}_{st}" in explore else no_expl))
                                     for s, st in pairs if "ib" in models]
     tasks += [("gain", (s, st, "fffb", cfg)) for s, st in pairs if "fffb" in models]
