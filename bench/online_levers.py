@@ -66,6 +66,8 @@ from sts_monitor.io.node_params import com_estimator, load_params, monitor_confi
 from sts_monitor.io.profile import load_profile  # noqa: E402
 from sts_monitor.io.session_reader import RawTrial, read_session  # noqa: E402
 
+#: judgement levers re-judged from the recording, off while it is made: their code does not change it
+NOT_RECORDED = {"pulse_reach.py"}
 CODE = ("sts_monitor/core/live", "sts_monitor/core/segmentation", "sts_monitor/core/body/online_com.py",
         "sts_monitor/core/basin/stability_basin.py", "sts_monitor/io/node_params.py", "bench/online_levers.py")
 
@@ -87,6 +89,17 @@ class JudgedRun:
     pulled: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     pct: np.ndarray = field(default_factory=lambda: np.zeros(0))
     monitor_dangers: list[int] = field(default_factory=list)  # the monitor's own DANGER alert stamps
+    # for the judgement levers of bench/online_reach.py (pulse reach, T-hat range, failure mode):
+    states: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # judged x = [r_x, T v_x, r_y, T v_y]
+    durations: np.ndarray = field(default_factory=lambda: np.zeros(0))   # T-hat of each judged sample [s]
+    judged_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # stamp - filter lag
+    rise: np.ndarray = field(default_factory=lambda: np.zeros(0))        # share of the rise (0 seated, 1 standing)
+    cable_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # the bag's cable samples
+    cable_fx: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    level: str = ""              # the pull's label (force level, direction) where there is one
+    pull_direction: str = ""
+    onset_ns: int | None = None  # ground-truth rise onset and standing (the T-hat error)
+    standing_ns: int | None = None
 
 
 def truth(tr: RawTrial) -> tuple[str, int | None, int | None]:
@@ -108,6 +121,8 @@ def code_hash(extra: object) -> str:
     for rel in CODE:
         p = REPO / rel
         for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            if f.name in NOT_RECORDED:
+                continue
             h.update(f.read_bytes())
     return h.hexdigest()[:12]
 
@@ -142,12 +157,19 @@ def _run_trial(mon: BalanceMonitor, est, tr: RawTrial) -> JudgedRun:  # noqa: AN
     assert tr.labels is not None
     outcome, fail_ns, pert_ns = truth(tr)
     run = JudgedRun(tr.trial_id, tr.subject, tr.labels.strategy, outcome, fail_ns, pert_ns)
+    kinds = {e.kind: e.t for e in reversed(tr.events)}
+    run.onset_ns, run.standing_ns = (None if kinds.get(k) is None else tr.start_ns + int(round(kinds[k] * 1e9))
+                                     for k in ("ONSET", "STANDING"))
+    run.level = str(getattr(tr.labels, "force_level", "") or "")
+    run.pull_direction = str(getattr(tr.labels, "direction", "") or "")
+    run.cable_ns = tr.start_ns + np.round(tr.cable_t * 1e9).astype(np.int64)
+    run.cable_fx = np.asarray(tr.cable_fx, dtype=float)
     mon.set_strategy(tr.labels.strategy)
     mon.on_trial_start(tr.start_ns, tr.trial_id)
     stamps = tr.start_ns + np.round(tr.marker_t * 1e9).astype(np.int64)
     cable = np.interp(tr.marker_t, tr.cable_t, tr.cable_fx) if tr.cable_t.size else None
     names = list(tr.markers)
-    rows: list[tuple[int, float, int, int, bool, float]] = []
+    rows: list[tuple[int, float, int, int, bool, float, tuple[float, ...], float, int, float]] = []
     for i in range(stamps.size):
         ns = int(stamps[i])
         frame = {n: (tr.markers[n][i] if tr.visible[n][i] else None) for n in names}
@@ -165,8 +187,12 @@ def _run_trial(mon: BalanceMonitor, est, tr: RawTrial) -> JudgedRun:  # noqa: AN
         s = o.state
         if s is not None and s.phase == 1:
             seg = mon.segmenter
+            rise = math.nan if seg is None else \
+                (s.normalized_state[2] - seg.seated_height) / max(1e-6, seg.stand_height - seg.seated_height)
             rows.append((s.stamp_ns, float(s.basin_margin), int(s.basin_step), int(s.predicted_failure),
-                         bool(seg is not None and seg.pull_ns is not None), float(s.percent_sts)))
+                         bool(seg is not None and seg.pull_ns is not None), float(s.percent_sts),
+                         tuple(s.normalized_state), float(s.duration_estimate),
+                         s.stamp_ns - int(round(float(est.lag) * 1e9)), float(rise)))
     if rows:
         a = list(zip(*rows))
         run.stamps = np.array(a[0], np.int64)
@@ -175,6 +201,10 @@ def _run_trial(mon: BalanceMonitor, est, tr: RawTrial) -> JudgedRun:  # noqa: AN
         run.direction = np.array(a[3], np.int8)
         run.pulled = np.array(a[4], bool)
         run.pct = np.array(a[5])
+        run.states = np.array(a[6], dtype=float).reshape(-1, 4)
+        run.durations = np.array(a[7])
+        run.judged_ns = np.array(a[8], np.int64)
+        run.rise = np.array(a[9])
     return run
 
 

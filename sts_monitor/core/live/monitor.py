@@ -44,9 +44,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sts_monitor.core.balance_map.query import BalanceMap
+from sts_monitor.core.basin.controllers import InputBoundsController
 from sts_monitor.core.basin.errors import BasinError
 from sts_monitor.core.basin.stability_basin import DEFAULT_LIVE_ORDER, LiveBasin
 from sts_monitor.core.live.input_guard import GuardParams, InputGuard
+from sts_monitor.core.live.pulse_reach import PulseReach, PulseTracker, StepMaps
 from sts_monitor.core.live.risk import RiskAssessor, RiskOutput, RiskParams, exit_direction, failure_mode, lead_time
 from sts_monitor.core.profile import SubjectProfile
 from sts_monitor.core.live.segmentation_stream import SegmentationStream
@@ -79,6 +81,8 @@ class MonitorConfig:
     online_calibration: bool = False  # use the profile's online calibration (basin dilation) when it has one
     dilation_scale: float = 1.0       # share a of the online dilation used (set k: 1 + a (d_k - 1)) ...
     dilation_scale_after_pull: float = 1.0  # ... and once a pull was seen in this rise
+    pulse_reach: bool = False         # judge a seen pull's reachable set at its end (core/live/pulse_reach.py)
+    pulse_reach_margin: float = 0.0   # ... DANGER when its reach margin stays below this
     origin_from_toe: bool = False     # basin origin x = the trial's own seated toe marker (Holmes 2020 §2.2.1)
     origin_tau_s: float = 0.25        # ... averaged over this time constant while seated [s]
     match_signal: str = "auto"        # T-hat template matching on: auto (a_x; QS v_y) | acc_x | vel_x | vel_y
@@ -174,6 +178,12 @@ class BalanceMonitor:
         self._dilation: FloatArray | None = None  # per-set dilation of the online calibration in use
         self._maps: Mapping[str, BalanceMap] = {}
         self._prepared: dict[tuple[str, str], tuple[LiveBasin, OnlineSegmenter]] = {}
+        self._pulse_models: dict[str, InputBoundsController] = {}  # strategy -> the subject's controller
+        self._reach_cache: dict[tuple[str, str], PulseReach] = {}
+        self._reach: PulseReach | None = None  # pulse reachability of the strategy in use (pulse_reach on)
+        self._pulse = PulseTracker(self.config.pert_threshold_n, self.config.pert_baseline_tau_s)
+        self._cable_raw: list[tuple[int, float]] = []  # signed cable samples not yet given to _pulse
+        self._reach_fed_ns = -(2 ** 62)
         self.segmenter: OnlineSegmenter | None = None
         self.risk = RiskAssessor(self.config.risk)
         self._side: list[tuple[int, int, str, float]] = []  # (stamp, seq, kind, value), sorted
@@ -209,11 +219,35 @@ class BalanceMonitor:
             and not oc.problems(basin.n_sets)
         self._step_height = oc.step_height if use and oc is not None else 2.0
         self._dilation = oc.dilation if use and oc is not None else None
+        self._reach = self._reach_for(strategy, basin)
         self._maps = profile.maps
         self.risk.reset()
         self._reset_trial_outputs()
         return (f"subject {profile.subject}, strategy {strategy}, controller {self.config.controller}, "
                 f"{basin.n_sets} basin sets, maps {sorted(self._maps) or 'none'}")
+
+    def set_pulse_models(self, controllers: Mapping[str, InputBoundsController]) -> None:
+        """The subject's Input Bounds controllers per strategy (Definition 2.2), which the pulse
+        reachability (``pulse_reach``, :mod:`~sts_monitor.core.live.pulse_reach`) propagates the
+        judged state with; a strategy without one is judged by the basin alone."""
+        self._pulse_models = dict(controllers)
+        self._reach_cache = {}
+        if self._basin is not None:
+            self._reach = self._reach_for(self.strategy, self._basin)
+
+    def set_pulse_command(self, peak_excess_n: float | None) -> None:
+        """The rig's coming pulse (signed peak of the net force over its baseline [N], anterior
+        positive), when its command is known before the pull; None: forecast from the force alone."""
+        self._pulse.command = None if peak_excess_n is None or not math.isfinite(peak_excess_n) else float(peak_excess_n)
+
+    def _reach_for(self, strategy: str, basin: LiveBasin) -> PulseReach | None:
+        ctrl = self._pulse_models.get(strategy)
+        if not self.config.pulse_reach or ctrl is None:
+            return None
+        key = (strategy, self.config.controller)
+        if key not in self._reach_cache:
+            self._reach_cache[key] = PulseReach(StepMaps.from_controller(ctrl), basin)
+        return self._reach_cache[key]
 
     def set_strategy(self, strategy: str) -> str:
         """Switch the strategy of the loaded profile; raises :class:`MonitorError` if impossible."""
@@ -261,6 +295,9 @@ class BalanceMonitor:
     def _reset_stream(self) -> None:
         self._last_valid_ns: int | None = None
         self._side.clear()
+        self._cable_raw.clear()
+        self._reach_fed_ns = -(2 ** 62)
+        self._pulse = PulseTracker(self.config.pert_threshold_n, self.config.pert_baseline_tau_s)
         self._watermark = -(2 ** 62)
         self._seat: float | None = None
         self._toe: float | None = None
@@ -279,6 +316,9 @@ class BalanceMonitor:
     def _reset_trial_outputs(self) -> None:
         if self.segmenter is not None:
             self.segmenter.reset()
+        self._pulse.reset()
+        if self._reach is not None:
+            self._reach.reset()
         self.trial_id = self._coming_trial_id()
 
     def _coming_trial_id(self) -> str:
@@ -326,6 +366,12 @@ class BalanceMonitor:
     def _side_in(self, stamp_ns: int, kind: str, value: float) -> None:
         if not self.guard.admit_side(kind, stamp_ns, value, None if self.profile is None else self.profile.origin_lab[0]):
             return
+        if kind == "cable" and self._reach is not None:  # the pulse reach reads it sooner than the segmentation
+            if stamp_ns <= self._reach_fed_ns:
+                self._pulse.add(int(stamp_ns), float(value))
+            else:
+                bisect.insort(self._cable_raw, (int(stamp_ns), float(value)))
+                del self._cable_raw[:-20000]
         if stamp_ns <= self._watermark:
             self.counters["late_side"] += 1
             self._apply_side(stamp_ns, kind, value, [])
@@ -379,6 +425,19 @@ class BalanceMonitor:
                 self._cable_base += alpha * (f - self._cable_base)
             self._cable_last_ns = stamp_ns
 
+    def _feed_pulse(self, limit: int) -> None:
+        """Signed cable samples up to ``limit`` into the pulse tracker (the judged state's time less
+        ``side_delay``: what the reach may know of the force when it judges that state)."""
+        n = 0
+        for stamp, value in self._cable_raw:
+            if stamp > limit:
+                break
+            self._pulse.add(stamp, value)
+            n += 1
+        if n:
+            del self._cable_raw[:n]
+        self._reach_fed_ns = max(self._reach_fed_ns, limit)
+
     def _advance_side(self, t_eff: int, events: list[Event]) -> None:
         limit = t_eff - int(self.config.side_delay_s * 1e9)
         n = 0
@@ -425,6 +484,8 @@ class BalanceMonitor:
         out_events: list[EventSample] = self._pending
         self._pending = []
         self._apply_trial_starts(t_eff, out_events)
+        if self._reach is not None:
+            self._feed_pulse(t_judged - int(c.side_delay_s * 1e9))
 
         # -- can we judge at all? --
         why = ""
@@ -487,6 +548,7 @@ class BalanceMonitor:
         st = seg.update(t_eff, r_s, smooth.velocity, smooth.acceleration, seat_force=self._seat, toe_x=toe)
         for e in st.events:
             if e.kind is EventKind.ONSET:  # the lab's id (#2, #3... for further rises inside it), else our own
+                self._pulse.reset()  # a pull before this rise is not its pull
                 if self.lab_trial:
                     self.trial_id = self.lab_trial if self._lab_rises == 0 else f"{self.lab_trial}#{self._lab_rises + 1}"
                 else:
@@ -504,6 +566,8 @@ class BalanceMonitor:
                                                                           Phase.FAILED) else st.percent_sts
         x = np.array([r_b[0], T * v[0], r_b[1], T * v[1]] if math.isfinite(T) else [r_b[0], NAN, r_b[1], NAN])
         beta, k = NAN, -1
+        judged = NAN
+        reach_cause = False
         direction = Failure.NONE
         if st.phase is Phase.RISING and math.isfinite(pct) and pct >= 0:
             k = self._basin.step_at(pct)
@@ -514,9 +578,24 @@ class BalanceMonitor:
                 share = c.dilation_scale if seg.pull_ns is None else c.dilation_scale_after_pull
                 beta = beta / (1.0 + share * (float(self._dilation[k]) - 1.0))
             direction = exit_direction(x, self._basin.centers[k], self._basin.halfwidths[k])
+            rise = (r_b[1] - seg.seated_height) / max(1e-6, seg.stand_height - seg.seated_height)
             if self._step_height < 2.0:
-                rise = (r_b[1] - seg.seated_height) / max(1e-6, seg.stand_height - seg.seated_height)
                 direction = failure_mode(direction, rise, self._step_height)
+            judged = 1.0 - beta
+            forecast = self._pulse.forecast
+            if self._reach is not None and forecast is not None and math.isfinite(T):
+                d = None
+                if self._dilation is not None:
+                    share = c.dilation_scale if seg.pull_ns is None else c.dilation_scale_after_pull
+                    d = 1.0 + share * (self._dilation - 1.0)
+                rr = self._reach.judge(x, pct, t_judged - pct * T * 1e9, T, forecast, d)
+                if math.isfinite(rr.margin) and rr.margin - c.pulse_reach_margin < judged:
+                    judged = rr.margin - c.pulse_reach_margin
+                    reach_cause = True
+                    s_end = rr.end_set
+                    direction = exit_direction(rr.end_state, self._basin.centers[s_end], self._basin.halfwidths[s_end])
+                    if self._step_height < 2.0:
+                        direction = failure_mode(direction, rise, self._step_height)
         mp = self._map(r_b, v)
         # the Pai-Patton maps judge a CoM over the feet (Pena Cabra 2013 evaluate them from seat-off);
         # before seat-off the seated CoM lies far behind the heel, outside every map
@@ -528,7 +607,7 @@ class BalanceMonitor:
             r = self.risk.unknown(f"next trial {starting[2]} starting")
             return self._emit(stamp_ns, r, Phase.UNKNOWN, NAN, T, x, NAN, -1, mp, NAN, out_events, trial_id=starting[2])
         if st.phase is Phase.RISING:
-            r = self.risk.update(1.0 - beta, direction, stable, pct, stamp_ns) if k >= 0 else \
+            r = self.risk.update(judged, direction, stable, pct, stamp_ns, reach_cause) if k >= 0 else \
                 self.risk.unknown("before the start of the basin")
         elif st.phase is Phase.FAILED:
             fail = Failure.STEP if seg.failure is EventKind.STEP else Failure.SIT

@@ -160,9 +160,10 @@ class RiskAssessor:
         return (stamp_ns - since + self._step_ns) * 1e-9 >= need_s - 1e-9
 
     def update(self, margin: float, direction: Failure, map_stable: bool | None, percent_sts: float,
-               stamp_ns: int) -> RiskOutput:
+               stamp_ns: int, from_reach: bool = False) -> RiskOutput:
         """Judge one sample (capture stamp ``stamp_ns``) while rising from the basin margin ``1 - β``
-        and the map flag."""
+        and the map flag; ``from_reach``: the margin is the pulse reach's
+        (:mod:`~sts_monitor.core.live.pulse_reach`), smaller than the basin's (said in the reason)."""
         p = self.params
         if self._last_ns is not None and stamp_ns > self._last_ns:
             self._step_ns = stamp_ns - self._last_ns
@@ -176,14 +177,14 @@ class RiskAssessor:
         pct = f"{100 * percent_sts:.0f} %STS" if math.isfinite(percent_sts) else "unknown %STS"
         if self.level is RiskLevel.UNKNOWN:
             return self._set(raw, direction if raw >= RiskLevel.CAUTION else Failure.NONE,
-                             self._reason(raw, direction, margin, map_bad, pct))
+                             self._reason(raw, direction, margin, map_bad, pct, from_reach))
         if raw > self.level:
             self._down_since = None
             if self._up_since is None or raw != self._up_target:
                 self._up_since = stamp_ns
             self._up_target = raw
             if self._lasted(self._up_since, stamp_ns, p.enter_s):
-                return self._set(raw, direction, self._reason(raw, direction, margin, map_bad, pct))
+                return self._set(raw, direction, self._reason(raw, direction, margin, map_bad, pct, from_reach))
             return self._keep()
         self._up_since = None
         if raw < self.level:
@@ -196,15 +197,18 @@ class RiskAssessor:
                 if self._lasted(self._down_since, stamp_ns, p.exit_s):
                     new = raw
                     return self._set(new, direction if new >= RiskLevel.CAUTION else Failure.NONE,
-                                     self._reason(new, direction, margin, map_bad, pct))
+                                     self._reason(new, direction, margin, map_bad, pct, from_reach))
             else:
                 self._down_since = None
             return self._keep()
         self._down_since = None
         return self._keep()
 
-    def _reason(self, level: RiskLevel, direction: Failure, margin: float, map_bad: bool, pct: str) -> str:
+    def _reason(self, level: RiskLevel, direction: Failure, margin: float, map_bad: bool, pct: str,
+                from_reach: bool = False) -> str:
         way = "forward" if direction is Failure.STEP else "backward"
+        if level is RiskLevel.DANGER and from_reach:
+            return f"pull predicted to end outside the basin ({way}) at {pct} (reach margin {margin:+.3f})"
         if level is RiskLevel.DANGER:
             return f"basin exit {way} at {pct} (margin {margin:+.3f})"
         if level is RiskLevel.CAUTION:
