@@ -83,6 +83,7 @@ class MonitorConfig:
     dilation_scale_after_pull: float = 1.0  # ... and once a pull was seen in this rise
     pulse_reach: bool = False         # judge a seen pull's reachable set at its end (core/live/pulse_reach.py)
     pulse_reach_margin: float = 0.0   # ... DANGER when its reach margin stays below this
+    pulse_reach_input_scale: float = 1.0  # ... with the Input Bounds band widened by this about its centre
     origin_from_toe: bool = False     # basin origin x = the trial's own seated toe marker (Holmes 2020 §2.2.1)
     origin_tau_s: float = 0.25        # ... averaged over this time constant while seated [s]
     match_signal: str = "auto"        # T-hat template matching on: auto (a_x; QS v_y) | acc_x | vel_x | vel_y
@@ -588,7 +589,7 @@ class BalanceMonitor:
                 if self._dilation is not None:
                     share = c.dilation_scale if seg.pull_ns is None else c.dilation_scale_after_pull
                     d = 1.0 + share * (self._dilation - 1.0)
-                rr = self._reach.judge(x, pct, t_judged - pct * T * 1e9, T, forecast, d)
+                rr = self._reach.judge(x, pct, t_judged - pct * T * 1e9, T, forecast, d, c.pulse_reach_input_scale)
                 if math.isfinite(rr.margin) and rr.margin - c.pulse_reach_margin < judged:
                     judged = rr.margin - c.pulse_reach_margin
                     reach_cause = True

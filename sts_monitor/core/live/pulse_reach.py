@@ -281,10 +281,12 @@ class PulseReach:
         self._plan = None
 
     def judge(self, x: FloatArray, t_now: float, start_ns: float, T: float, forecast: PulseForecast,
-              dilation: FloatArray | None = None) -> ReachResult:
+              dilation: FloatArray | None = None, input_scale: float = 1.0) -> ReachResult:
         """Reach margin of state ``x`` (``[r_x, T v_x, r_y, T v_y]``) at %STS ``t_now`` of a rise
         that started at ``start_ns`` [ns] with duration ``T`` [s]; NaN when the pulse is over, the
-        state not finite or ``t_now`` outside [0, 1). ``dilation`` (S,) the online dilation of the sets."""
+        state not finite or ``t_now`` outside [0, 1). ``dilation`` (S,) the online dilation of the
+        sets; ``input_scale`` widens the admissible input band about its centre (1: the fitted
+        Input Bounds; a reaction to the pull may use more than the unperturbed rises showed)."""
         S = self.maps.phi.shape[0]
         if not (math.isfinite(t_now) and 0.0 <= t_now < 1.0 and math.isfinite(T) and T > 0
                 and math.isfinite(start_ns) and np.all(np.isfinite(x))):
@@ -303,7 +305,7 @@ class PulseReach:
         f = forecast.excess(plan.knot_ns[i:])
         y = plan.P[i] @ x + plan.drift[i] + plan.cable[i:].T @ f
         c = self.basin.centers[plan.end_set]
-        v = np.abs(self.basin.normals[plan.end_set] @ (y - c)) - plan.radius[i]
+        v = np.abs(self.basin.normals[plan.end_set] @ (y - c)) - input_scale * plan.radius[i]
         bound = max(0.0, float(v.max()))
         d = 1.0 if dilation is None else float(dilation[plan.end_set])
         return ReachResult(1.0 - bound / d, y, plan.end_set)
