@@ -7,11 +7,17 @@ pull) and strategy, and give where each success left the basin (first exit, shar
 This bench puts the same split of our ``sts-monitor evaluate`` output (``predictions.csv``, no
 dilation) beside it, so a gap in Table 4 can be traced: a fault of the definition or of the check
 shifts every condition the same way; a difference in the trials (the synthesiser's pulls, foot
-shifts or strategies) shows in some conditions only. It needs no computation beyond reading the
-two tables.
+shifts or strategies) shows in some conditions only.
 
-Run:  .venv/bin/python bench/table4_conditions.py PREDICTIONS_CSV [--ref ../shared/reference/sts_sb]
-Last line: one JSON object {basin: {"ours": {group: [kept, n]}, "paper": {...}, "exit_at_start": ...}}.
+With ``--fit-dir`` (the folder of ``sts-monitor fit`` whose trials were evaluated) it also refits the
+Input Bounds controller of every subject and strategy from all its successes (Definition 2.2, the
+default fit) and compares the width of its bound box, ``b_ub - b_lb`` over ``m g`` (median over knots
+20-180, then subjects), with the published controllers' of the same strategy: the box is the input
+variability of the successful trials, and the basin grows with it.
+
+Run:  .venv/bin/python bench/table4_conditions.py PREDICTIONS_CSV [--fit-dir FIT] [--ref ../shared/reference/sts_sb]
+Last line: one JSON object {basin: {"ours": {group: [kept, n]}, "paper": {...}, "exit_at_start": ...},
+"ib_box_width_over_mg": {strategy: {"ours": [x, y], "published": [x, y]}}}.
 """
 
 from __future__ import annotations
@@ -69,10 +75,44 @@ def tally(rows: list[dict[str, str]], kept_key: str, exit_key: str) -> dict[str,
     return {"groups": dict(groups), "exit_median": _median(exits), "exit_at_start": at_start}
 
 
+def box_widths(fit_dir: Path, ref_dir: Path) -> dict[str, dict[str, list[float]]]:
+    """Input Bounds box width over m g, ours (refitted from the fit folder's successes) and published."""
+    import numpy as np
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from sts_monitor.core.basin.fitting import fit_input_bounds
+    from sts_monitor.core.basin.reference_data import StsSbReference
+    from sts_monitor.core.basin.tipm import GRAVITY, NormalisedTrial
+    from sts_monitor.errors import StsMonitorError
+    from sts_monitor.io.trial_file import groups_from_fit_dir
+
+    groups, _ = groups_from_fit_dir(fit_dir, None)
+    ref = StsSbReference(ref_dir)
+    ours: dict[str, list[np.ndarray]] = defaultdict(list)
+    pub: dict[str, list[np.ndarray]] = defaultdict(list)
+    for trials, mass in groups:
+        ok = [t for t in trials if t.success]
+        if not ok:
+            continue
+        st = ok[0].strategy
+        try:
+            c = fit_input_bounds([NormalisedTrial(t.states, t.inputs, t.valid, t.T) for t in ok], mass)
+        except StsMonitorError:
+            continue
+        ours[st].append(np.median((c.b_ub - c.b_lb)[20:181], axis=0) / (mass * GRAVITY))
+    for st in ours:
+        for subj in range(1, 12):
+            c = ref.controller(subj, st, "inputbounds")
+            pub[st].append(np.median((c.b_ub - c.b_lb)[20:181], axis=0) / (c.mass * GRAVITY))
+    return {st: {"ours": np.median(ours[st], axis=0).tolist(), "published": np.median(pub[st], axis=0).tolist(),
+                 "groups": [len(ours[st]), len(pub[st])]} for st in sorted(ours)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("predictions", help="predictions.csv of `sts-monitor evaluate`")
     ap.add_argument("--ref", default=str(REF))
+    ap.add_argument("--fit-dir", default="", help="the fit folder: also compare the Input Bounds box widths")
     a = ap.parse_args()
     ref = Path(a.ref) / "trials.csv"
     if not ref.is_file():
@@ -104,6 +144,14 @@ def main() -> None:
               f"rise; unpulled ones leaving at the first step {oa[0]}/{oa[1]} | {pa[0]}/{pa[1]}")
         out[ob] = {"ours": og, "paper": pg, "exit_median": [ours["exit_median"], paper["exit_median"]],
                    "exit_at_start": [oa, pa]}
+    if a.fit_dir:
+        widths = box_widths(Path(a.fit_dir), Path(a.ref))
+        print("Input Bounds box width b_ub - b_lb over m g (median over knots 20-180, then subjects; u_x, u_y): "
+              "ours refitted from all successes | published")
+        for st, w in widths.items():
+            print(f"  {st:3s} {w['ours'][0]:.3f} {w['ours'][1]:.3f} | {w['published'][0]:.3f} {w['published'][1]:.3f}"
+                  f"  ({w['groups'][0]} | {w['groups'][1]} subjects)")
+        out["ib_box_width_over_mg"] = widths
     print(json.dumps(out))
 
 
