@@ -10,15 +10,6 @@ from sts_monitor.cli import main
 from sts_monitor.io.profile import load_profile
 
 
-@pytest.fixture(scope="module")
-def fitted(small_session, tmp_path_factory):
-    out = tmp_path_factory.mktemp("fit")
-    rc = main(["fit", str(small_session), "--out", str(out), "--basins", "fffb,naive", "--no-maps",
-               "--workers", "1", "--quiet"])
-    assert rc == 0
-    return out
-
-
 def test_fit_writes_a_loadable_profile(fitted):
     prof = load_profile(fitted / "S01.npz")
     sp = prof.strategies["N"]
@@ -93,19 +84,3 @@ def test_pavol_table_needs_the_midpoint_model(small_session, tmp_path, capsys):
                "--com-model", "penacabra5", "--basins", "naive", "--no-maps", "--workers", "1", "--quiet"])
     assert rc == 0
     assert load_profile(tmp_path / "p" / "S01.npz").provenance["com_model"] == "penacabra5/pavol"
-
-
-def test_fast_leave_one_out_equals_the_one_lp_per_step_reference(fitted):
-    # the whole leave-one-out (fits, folds, checks at every dilation) with the fast gauges and
-    # with the reference path (the LP of eq. 2.16 at every checked step) predict the same
-    from sts_monitor.io.trial_file import groups_from_fit_dir
-    from sts_monitor.core.calibration.leave_one_out import evaluate_group
-
-    groups, _ = groups_from_fit_dir(fitted, None)
-    trials, mass = groups[0]
-    got = {}
-    for method in ("fast", "lp"):
-        ge = evaluate_group(trials, mass, basin_types=("fffb", "naive"), max_order=8, gauge_method=method)
-        got[method] = {(r.trial_id, r.basin, r.dilation): r.prediction for r in ge.results}
-    assert got["fast"] and got["fast"] == got["lp"]
-    assert {"success", "fail"} <= set(got["lp"].values())
