@@ -1,18 +1,21 @@
-"""Hand-written CDR codecs for the three messages on the per-sample path (ComState, MarkerSet,
-BalanceState), so the nodes take and publish raw bytes without building rclpy message objects.
+"""Hand-written CDR codecs for the messages on the per-sample path (ComState, MarkerSet,
+WrenchStamped, BalanceState), so the nodes take and publish raw bytes without building rclpy message objects.
 
 Why: at 480 Hz, ``deserialize_message`` (a ComState is seven nested Python objects) and the
 type-checking attribute setters of a BalanceState were about half of balance_monitor's per-message
 time. These functions read/write the same bytes with precompiled :mod:`struct` formats.
 
-Format: the ROS 2 default, classic CDR (XCDR1) little endian, as rmw_fastrtps and rmw_cyclonedds
-write it: a 4-byte encapsulation header ``00 01 00 00``, then the fields in declaration order,
-each primitive aligned to its own size (at most 8) counted from the end of the header; a string is
-a uint32 length including the terminating NUL, the bytes and the NUL; a sequence a uint32 count
-and its elements; a fixed array just its elements. Anything else (big endian, another encoding, a
-truncated or inconsistent buffer) raises :class:`CdrError`, and the callers then fall back to
-rclpy's own deserialisation, so an unusual peer is slower, never misread. The tests check every
-codec byte for byte against ``rclpy.serialization``.
+Format: the ROS 2 default, classic CDR (XCDR1), as rmw_fastrtps and rmw_cyclonedds write it: a
+4-byte encapsulation header (``00 01 00 00`` little endian; ``00 00`` big endian is read too), then
+the fields in declaration order, each primitive aligned to its own size (at most 8) counted from
+the end of the header; a string is a uint32 length including the terminating NUL, the bytes and
+the NUL; a sequence a uint32 count and its elements; a fixed array just its elements. CDR of
+another encapsulation (parameter lists, XCDR2) raises :class:`ForeignEncoding`, and only then do
+the callers fall back to rclpy's own deserialisation (an unusual peer is slower, never misread);
+anything else (no CDR header, a truncated or inconsistent buffer) raises :class:`CdrError` and is
+dropped at once: a classic-CDR buffer this codec cannot read is no message of the type, and
+rclpy's decoder would only refuse it much more slowly (issue 13, the soak). The tests check every
+codec byte for byte against ``rclpy.serialization`` (little endian) and rosbags (big endian).
 
 No rclpy import here (replay and tests can use it without ROS).
 """
@@ -23,17 +26,33 @@ import struct
 from typing import Any, NamedTuple
 
 from sts_monitor.core.live.monitor import BalanceSample
-from sts_monitor.messages.errors import CdrError
-from sts_monitor.messages.validation import MAX_COM_STATE_BYTES, MAX_MARKER_SET_BYTES, check_buffer, check_marker_count
+from sts_monitor.messages.errors import CdrError, ForeignEncoding
+from sts_monitor.messages.validation import (MAX_COM_STATE_BYTES, MAX_MARKER_SET_BYTES, MAX_WRENCH_STAMPED_BYTES,
+                                             check_buffer, check_marker_count)
 
 _HDR = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
-_3D = struct.Struct("<3d")
 _D = struct.Struct("<d")
 _BB = struct.Struct("<BB")
 
+#: Encapsulation ids (byte 1 of the header; byte 0 is 0) of CDR this codec does not read: parameter
+#: lists (PL_CDR, 2/3) and XCDR2 (6..11). rclpy's deserialisation may; :class:`ForeignEncoding`.
+FOREIGN_ENCAPSULATIONS = frozenset({2, 3, 6, 7, 8, 9, 10, 11})
 
+
+class _Order:
+    """The precompiled formats of one byte order (classic CDR: 0 big endian, 1 little endian)."""
+
+    __slots__ = ("c", "u32", "time", "d3", "d", "bb", "d6")
+
+    def __init__(self, c: str) -> None:
+        self.c = c
+        self.u32, self.time, self.d3 = struct.Struct(c + "I"), struct.Struct(c + "iI"), struct.Struct(c + "3d")
+        self.d, self.bb, self.d6 = struct.Struct(c + "d"), struct.Struct(c + "BB"), struct.Struct(c + "6d")
+
+
+_ORDERS = (_Order(">"), _Order("<"))
 
 
 def _pad(off: int, n: int) -> int:
@@ -42,9 +61,9 @@ def _pad(off: int, n: int) -> int:
     return off if r == 0 else off + n - r
 
 
-def _string(data: bytes, off: int) -> tuple[str, int]:
+def _string(data: bytes, off: int, u32: struct.Struct = _U32) -> tuple[str, int]:
     off = _pad(off, 4)
-    (n,) = _U32.unpack_from(data, off)
+    (n,) = u32.unpack_from(data, off)
     off += 4
     if n == 0 or off + n > len(data) or data[off + n - 1] != 0:
         raise CdrError(f"bad string of length {n} at byte {off}")
@@ -55,6 +74,22 @@ def _check(data: bytes) -> None:
     if len(data) < 12 or data[:2] != _HDR[:2]:
         raise CdrError("not little-endian classic CDR (encapsulation header "
                        f"{bytes(data[:4]).hex() if len(data) >= 4 else 'missing'})")
+
+
+def _order(data: bytes) -> _Order:
+    """The byte order of a classic-CDR buffer (either: rmw_fastrtps and rmw_cyclonedds write little
+    endian, a big-endian peer is legal). Raises :class:`ForeignEncoding` for CDR of another
+    encapsulation (another decoder may read it) and :class:`CdrError` for anything that is no CDR at
+    all or too short for a header and a stamp (no decoder can: issue 13, the soak's random bytes used
+    to cost ~0.8 ms each in rclpy's decoder)."""
+    if len(data) < 12 or data[0] != 0:
+        raise CdrError(f"no CDR encapsulation header ({bytes(data[:4]).hex() or 'empty'}, {len(data)} bytes)")
+    kind = data[1]
+    if kind <= 1:
+        return _ORDERS[kind]
+    if kind in FOREIGN_ENCAPSULATIONS:
+        raise ForeignEncoding(f"CDR encapsulation {kind} (parameter list or XCDR2)")
+    raise CdrError(f"unknown CDR encapsulation {kind}")
 
 
 class ComFields(NamedTuple):
@@ -81,18 +116,18 @@ def decode_com_state(data: bytes) -> ComFields:
     :class:`~sts_monitor.messages.validation.MessageRejected` for a buffer beyond the size cap (no
     other decoder should try it then)."""
     check_buffer(data, MAX_COM_STATE_BYTES, "ComState")
+    o = _order(data)
     try:
-        _check(data)
-        sec, nsec = _TIME.unpack_from(data, 4)
-        frame, off = _string(data, 12)
+        sec, nsec = o.time.unpack_from(data, 4)
+        frame, off = _string(data, 12, o.u32)
         off = _pad(off, 8)
-        pos = _3D.unpack_from(data, off)
-        vel = _3D.unpack_from(data, off + 24)
-        acc = _3D.unpack_from(data, off + 48)
-        valid, source = _BB.unpack_from(data, off + 72)
+        pos = o.d3.unpack_from(data, off)
+        vel = o.d3.unpack_from(data, off + 24)
+        acc = o.d3.unpack_from(data, off + 48)
+        valid, source = o.bb.unpack_from(data, off + 72)
         off = _pad(off + 74, 8)
-        (lag,) = _D.unpack_from(data, off)
-        subject, off = _string(data, off + 8)
+        (lag,) = o.d.unpack_from(data, off)
+        subject, off = _string(data, off + 8, o.u32)
     except (struct.error, UnicodeDecodeError) as exc:
         raise CdrError(f"ComState: {exc}") from exc
     if off > len(data) or valid > 1:
@@ -262,30 +297,31 @@ def decode_marker_set(data: bytes) -> MarkerSetView:
     :class:`~sts_monitor.messages.validation.MessageRejected` beyond the caps (``MAX_MARKERS``, the
     buffer size): no other decoder should try it then (issue 13, item 11)."""
     check_buffer(data, MAX_MARKER_SET_BYTES, "MarkerSet")
+    o = _order(data)
+    u32 = o.u32
     try:
-        _check(data)
-        sec, nsec = _TIME.unpack_from(data, 4)
-        frame, off = _string(data, 12)
-        subject, off = _string(data, off)
+        sec, nsec = o.time.unpack_from(data, 4)
+        frame, off = _string(data, 12, u32)
+        subject, off = _string(data, off, u32)
         off = _pad(off, 4)
-        (n,) = _U32.unpack_from(data, off)
+        (n,) = u32.unpack_from(data, off)
         off += 4
         check_marker_count(n)
         names = []
         for _ in range(n):
-            s, off = _string(data, off)
+            s, off = _string(data, off, u32)
             names.append(s)
         off = _pad(off, 4)
-        (n_p,) = _U32.unpack_from(data, off)
+        (n_p,) = u32.unpack_from(data, off)
         off += 4
         check_marker_count(n_p)
         if n_p:
             off = _pad(off, 8)
-        flat = struct.unpack_from(f"<{3 * n_p}d", data, off)
+        flat = struct.unpack_from(f"{o.c}{3 * n_p}d", data, off)
         off += 24 * n_p
         positions = [_Point(flat[3 * i], flat[3 * i + 1], flat[3 * i + 2]) for i in range(n_p)]
         off = _pad(off, 4)
-        (n_v,) = _U32.unpack_from(data, off)
+        (n_v,) = u32.unpack_from(data, off)
         off += 4
         if off + n_v > len(data):
             raise CdrError("MarkerSet: visible runs past the buffer")
@@ -297,3 +333,35 @@ def decode_marker_set(data: bytes) -> MarkerSetView:
         raise CdrError(f"MarkerSet: {exc}") from exc
     return MarkerSetView(_Header(sec, nsec, frame), subject, names, positions, visible)
 
+
+class _Wrench:
+    __slots__ = ("force", "torque")
+
+    def __init__(self, force: _Point, torque: _Point) -> None:
+        self.force, self.torque = force, torque
+
+
+class WrenchStampedView:
+    """A decoded geometry_msgs/WrenchStamped with the message's attribute names (``header.stamp``,
+    ``header.frame_id``, ``wrench.force.x`` ...), for the shared pipeline functions."""
+
+    __slots__ = ("header", "wrench")
+
+    def __init__(self, header: _Header, wrench: _Wrench) -> None:
+        self.header, self.wrench = header, wrench
+
+
+def decode_wrench_stamped(data: bytes) -> WrenchStampedView:
+    """geometry_msgs/WrenchStamped (the cable and seat forces) from CDR bytes; raises
+    :class:`CdrError` on anything unexpected (:class:`ForeignEncoding` when another decoder may read
+    it). Replaces rclpy's deserialisation on balance_monitor's force topics: about 10x cheaper on a
+    good message and far cheaper on garbage, which rclpy's decoder rejects by a C++ exception."""
+    check_buffer(data, MAX_WRENCH_STAMPED_BYTES, "WrenchStamped")
+    o = _order(data)
+    try:
+        sec, nsec = o.time.unpack_from(data, 4)
+        frame, off = _string(data, 12, o.u32)
+        v = o.d6.unpack_from(data, _pad(off, 8))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise CdrError(f"WrenchStamped: {exc}") from exc
+    return WrenchStampedView(_Header(sec, nsec, frame), _Wrench(_Point(v[0], v[1], v[2]), _Point(v[3], v[4], v[5])))

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 
 class CdrError(ValueError):
-    """The buffer is not a little-endian classic-CDR message of the expected type."""
+    """The buffer is not a classic-CDR message of the expected type."""
+
+
+class ForeignEncoding(CdrError):
+    """The buffer is CDR of an encapsulation our codec does not read (parameter lists, XCDR2):
+    another decoder (rclpy's) may read it. Every other :class:`CdrError` means no decoder can."""
 
 
 class MessageRejected(CdrError):

@@ -24,7 +24,7 @@ from typing import Any
 
 from sts_monitor.messages.errors import MessageRejected
 
-__all__ = ["MAX_COM_STATE_BYTES", "MAX_MARKERS", "MAX_MARKER_SET_BYTES", "MAX_STRING", "MessageRejected",
+__all__ = ["MAX_COM_STATE_BYTES", "MAX_MARKERS", "MAX_MARKER_SET_BYTES", "MAX_STRING", "MAX_WRENCH_STAMPED_BYTES", "MessageRejected",
            "check_buffer", "check_marker_count", "check_strings", "header_stamp_ns", "stamp_problem"]
 
 MAX_MARKERS = 256
@@ -35,6 +35,8 @@ MAX_MARKER_SET_BYTES = 4 + 12 + 3 * (4 + MAX_STRING + 1) + MAX_MARKERS * (4 + MA
 """Largest MarkerSet buffer the caps allow [bytes] (all strings at their longest)."""
 MAX_COM_STATE_BYTES = 4 + 12 + 2 * (4 + MAX_STRING + 1) + 10 * 8 + 16
 """Largest ComState buffer the caps allow [bytes]."""
+MAX_WRENCH_STAMPED_BYTES = 4 + 12 + 4 + MAX_STRING + 1 + 7 + 6 * 8 + 16
+"""Largest WrenchStamped buffer the caps allow [bytes]."""
 NS = 1_000_000_000
 
 
