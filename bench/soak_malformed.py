@@ -22,7 +22,9 @@ While each run goes, balance_monitor's /diagnostics status is built and serialis
 the node's own diagnostics thread
 (:class:`sts_monitor.ros_support.diagnostics_thread.DiagnosticsThread`, ``--diagnostics-period``)
 beside the receive path, as in the node: its longest gap between two statuses is reported (the
-GIL and the scheduler included, DDS not).
+GIL and the scheduler included, DDS not), with the CPU time the process got during that gap (a
+gap with almost none is the operating system starving the process, which no design inside it can
+help) and the number of gaps over 0.6 s.
 
 Reported per run: good MarkerSets per second through both nodes' paths (garbage handling included
 in the soak's time), latency of a good MarkerSet from bytes in to BalanceState bytes out (p50, p99,
@@ -324,7 +326,8 @@ def run(stream: list[tuple[str, bytes]], loops: int, garbage: float, seed: int, 
         el = time.perf_counter() - t_start
         print(f"[{label}] loop {loop + 1}: {el:7.1f} s wall, {n_good} good ({n_good / el:.0f}/s), {n_bad} bad, "
               f"crashes {crashes}, OK on garbage {ok_on_garbage}, uncounted {uncounted}, RSS {rss_loops[-1]} kB, "
-              f"longest diagnostics gap {diag.longest_gap_s:.3f} s, load {os.getloadavg()[0]:.1f}",
+              f"longest diagnostics gap {diag.longest_gap_s:.3f} s (process CPU in it {diag.longest_gap_cpu_s:.3f} s), "
+              f"gaps > 0.6 s {diag.gaps_over_0_6_s}, load {os.getloadavg()[0]:.1f}",
               file=sys.stderr, flush=True)
     wall = time.perf_counter() - t_start
     cpu = time.process_time() - cpu0
@@ -340,7 +343,9 @@ def run(stream: list[tuple[str, bytes]], loops: int, garbage: float, seed: int, 
             "rss_kb": {"start": rss0, "after_first_loop": rss_loops[0] if rss_loops else rss0, "end": rss_kb(),
                        "growth_after_first_loop": growth, "per_loop": rss_loops},
             "diagnostics": {"period_s": diag_period, "published": diag.published, "errors": diag.errors,
-                            "longest_gap_s": round(diag.longest_gap_s, 4)},
+                            "longest_gap_s": round(diag.longest_gap_s, 4),
+                            "cpu_s_in_longest_gap": round(diag.longest_gap_cpu_s, 4),
+                            "gaps_over_0_6_s": diag.gaps_over_0_6_s},
             "bad_by_class": dict(sorted(per_class.items())),
             "monitor_counters": {k: v for k, v in sorted(monitor.counters.items()) if any(k.startswith(p) for p in DROP_KEYS)},
             "com_counters": {k: v for k, v in sorted(com_counters.items()) if any(k.startswith(p) for p in DROP_KEYS)}}
@@ -374,7 +379,8 @@ def main() -> None:
         print(f"{name:28s} {r['good_per_s']:9.0f} good/s  latency p50 {r['good_latency_us']['p50']:7.1f} us  "
               f"p99 {r['good_latency_us']['p99']:7.1f} us  UNKNOWN {100 * r['unknown_share']:5.1f} %  "
               f"RSS {r['rss_kb']['start']} -> {r['rss_kb']['after_first_loop']} -> {r['rss_kb']['end']} kB  "
-              f"diagnostics gap max {r['diagnostics']['longest_gap_s']:.3f} s  wall {r['wall_s']:.0f} s")
+              f"diagnostics gap max {r['diagnostics']['longest_gap_s']:.3f} s (CPU in it "
+              f"{r['diagnostics']['cpu_s_in_longest_gap']:.3f} s, {r['diagnostics']['gaps_over_0_6_s']} > 0.6 s)  wall {r['wall_s']:.0f} s")
     print(f"soak: {soak['bad_messages']} bad messages ({soak['bad_per_s']:.0f}/s), crashes {soak['crashes']}, "
           f"OK on garbage {soak['ok_on_garbage']}, uncounted {soak['uncounted']}, bad-message latency "
           f"p50 {soak['bad_latency_us']['p50']:.1f} us p99 {soak['bad_latency_us']['p99']:.1f} us, RSS growth after "

@@ -47,4 +47,6 @@
     input_depth: 10
     state_reliability: "best_effort"  # BalanceState: best effort, keep last
     state_depth: 10
-    diagnostics_period: 1.0
+    diagnostics_period: 0.25  # [s], from a thread of its own: never silent for longer than this plus scheduling
+    autostart: true           # configure (load the profile) and activate (judge) at start; false: a managed
+                              # node waiting for `ros2 lifecycle set /balance_monitor configure` / `activate`

@@ -121,7 +121,9 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "input_depth": (10, "input keep-last depth", 1, 100000),
     "state_reliability": ("best_effort", "BalanceState QoS: best_effort | reliable", None, None),
     "state_depth": (10, "BalanceState keep-last depth", 1, 100000),
-    "diagnostics_period": (1.0, "period of /diagnostics [s]", 0.05, 60.0),
+    "diagnostics_period": (0.25, "period of /diagnostics [s] (published from a thread of its own)", 0.05, 60.0),
+    "autostart": (False, "configure and activate at start (else lifecycle transitions from an operator or a "
+                  "launch file; the node ignores it in replay)", None, None),
 }
 
 COM_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {

@@ -6,9 +6,9 @@ uses) and its judgement is published at once:
 * ``/sts/balance_state`` (BalanceState, every sample; best effort, keep last ``state_depth``);
 * ``/sts/alert`` (RiskAlert on a level change; reliable, transient local, depth 10);
 * ``/sts/trial_events`` (TrialEvent; reliable, depth 50);
-* ``/diagnostics`` (DiagnosticArray at ``diagnostics_period``: input rate, drops and their
-  causes, latency message received → BalanceState published (p50/p99 of the last 8192, max since
-  start), profile in use).
+* ``/diagnostics`` (DiagnosticArray every ``diagnostics_period``: lifecycle state, input rate,
+  drops and their causes, latency message received → BalanceState published (p50/p99 of the last
+  8192, max since start), profile in use).
 
 Inputs use sensor-data QoS by default (best effort, keep last); ``input_reliability: reliable``
 makes them lossless for recordings and tests. Services: ``~/load_profile``
@@ -17,6 +17,21 @@ makes them lossless for recordings and tests. Services: ``~/load_profile``
 trials on every output. A refused request leaves the
 previous profile in use and says why. A bad message never stops the node: it is dropped or judged
 UNKNOWN, counted and reported on /diagnostics.
+
+A managed (lifecycle) node, like perturbation_manager: *configure* reads the parameters and loads
+the profile (a refused profile fails the transition: the node stays unconfigured and says why on
+/diagnostics); *activate* makes it judge; *deactivate* stops judging: it publishes one RiskAlert
+UNKNOWN ("not judging") at once, then nothing on /sts/balance_state (its consumers treat that
+silence as UNKNOWN, never OK), counts the inputs it ignores (``ignored_inactive``) and on the next
+*activate* forgets the stream (UNKNOWN until the subject is seen seated); *cleanup* drops the
+profile, topics and services; *shutdown* (also on SIGINT/SIGTERM) says UNKNOWN first if it was
+judging. With ``autostart`` (config/balance_monitor.yaml sets it) the node configures and activates
+itself at start. ``~/load_profile`` and ``~/set_strategy`` exist from *configure* on and work while
+inactive or active.
+
+/diagnostics come from a thread of their own
+(:mod:`sts_monitor.ros_support.diagnostics_thread`) in every state, so that no callback or backlog
+delays them; a stalled executor is reported at ERROR.
 
 Run: ``python -m sts_monitor.ros.balance_monitor_node --ros-args --params-file config/balance_monitor.yaml``.
 """
@@ -32,74 +47,181 @@ import sys
 for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
+import math
+import time
+from collections import Counter
+from typing import Any
+
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.service import Service
+from rclpy.subscription import Subscription
 
-from sts_monitor.core.live.monitor import BalanceMonitor
+from sts_monitor.core.live.monitor import AlertSample, BalanceMonitor
 from sts_monitor.errors import StsMonitorError
 from sts_monitor.messages.cdr import encode_balance_state, set_latency
 from sts_monitor.messages.conversions import alert_fields, event_fields, fill_rclpy, split_ns
 from sts_monitor.io.node_params import BALANCE_PARAMS, RENAMED, monitor_config, strategy_code
 from sts_monitor.messages.pipeline import feed_trial_start
+from sts_monitor.ros_support.balance_diagnostics import balance_monitor_status
 from sts_monitor.ros_support.callback_guard import CallbackGuard
+from sts_monitor.ros_support.diagnostics_thread import DiagnosticsThread
 from sts_monitor.ros_support.receive import com_to_judgement, markers_to_toe, wrench_to_monitor
-from sts_monitor.ros_support.node_common import (refuse_unknown_parameters, ALERT_QOS, lost_callbacks, DIAG_QOS, EVENT_QOS, LatencyStats, declare, diag_status, now_ns,
-                                         publish_diagnostics, qos, run_node)
+from sts_monitor.ros_support.node_common import (ALERT_QOS, DIAG_QOS, EVENT_QOS, LatencyStats, declare, lost_callbacks,
+                                                 now_ns, publish_diagnostics, qos, refuse_unknown_parameters, run_node)
 from sts_monitor_msgs.msg import BalanceState, ComState, MarkerSet, RiskAlert, TrialEvent
 from sts_monitor_msgs.srv import LoadProfile, SetStrategy
-from sts_monitor.core.vocabulary import STRATEGIES, Topic, relative
+from sts_monitor.core.vocabulary import STRATEGIES, RiskLevel, Topic, relative
 
 
 
-class BalanceMonitorNode(Node):
-    """Parameters, topics, services and diagnostics around :class:`BalanceMonitor`."""
+class BalanceMonitorNode(LifecycleNode):
+    """Parameters, topics, services and diagnostics around :class:`BalanceMonitor` (module docstring)."""
 
     def __init__(self) -> None:
         super().__init__("balance_monitor")
-        p = {name: declare(self, name, d, desc, lo, hi) for name, (d, desc, lo, hi) in BALANCE_PARAMS.items()}
+        for name, (d, desc, lo, hi) in BALANCE_PARAMS.items():
+            declare(self, name, d, desc, lo, hi, read_only=name in ("autostart", "diagnostics_period"))
         refuse_unknown_parameters(self, RENAMED)  # before anything slow (the profile) is loaded
-        self.params = p
-        self.profile_path = p["profile"]
-        strategy = strategy_code(p["strategy"])  # N, or natural (the spelling YAML cannot take for false)
-        cfg = monitor_config(p)
-        self.use_markers = p["use_markers_for_step"]
-        in_rel, in_depth = p["input_reliability"], p["input_depth"]
-        st_rel, st_depth = p["state_reliability"], p["state_depth"]
-        period = p["diagnostics_period"]
-        self.monitor = BalanceMonitor(None, strategy, cfg)
-        g = self.guard = CallbackGuard(self, self.monitor.counters)  # no callback ends the node
-        self.load_message = "no profile loaded"
-        if self.profile_path:
-            ok, self.load_message = self._load(self.profile_path, strategy)
-            if not ok:
-                self.get_logger().error(self.load_message)
+        self.monitor: BalanceMonitor | None = None
+        self.active = False
+        self.state = "unconfigured"
+        self.profile_path = ""
+        self.load_message = "not configured"
+        self.node_counters: Counter[str] = Counter()  # before configure (no monitor yet)
+        self.guard = CallbackGuard(self, self.node_counters)  # no callback ends the node
         self.latency = LatencyStats()
         self._period = {"com": 0}
         self._last_diag_ns = now_ns()
-        self.pub_state = self.create_publisher(BalanceState, relative(Topic.BALANCE_STATE), qos(st_rel, st_depth))
+        self._entities: list[Any] = []  # what configure made, destroyed by cleanup
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
+        self.diag = DiagnosticsThread(float(self.get_parameter("diagnostics_period").value), self.on_diagnostics,
+                                      lambda exc: self.guard.failed("on_diagnostics", exc), name="balance_monitor_diag")
+        self.diag.watch_executor(self, self.guard.wrap)
+        self.diag.start()
+        if bool(self.get_parameter("autostart").value):
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise StsMonitorError(f"configure failed: {self.load_message}")
+            self.trigger_activate()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Read the parameters, build the monitor, load the profile, create topics and services."""
+        p = {name: self.get_parameter(name).value for name in BALANCE_PARAMS}
+        try:
+            strategy = strategy_code(p["strategy"])  # N, or natural (the spelling YAML cannot take for false)
+            monitor = BalanceMonitor(None, strategy, monitor_config(p))
+        except (StsMonitorError, ValueError) as exc:
+            self.load_message = f"configure refused: {exc}"
+            self.get_logger().error(self.load_message)
+            return TransitionCallbackReturn.FAILURE
+        self.params = p
+        self.monitor, self.profile_path, self.load_message = monitor, "", "no profile loaded"
+        if p["profile"]:
+            ok, msg = self._load(p["profile"], strategy)
+            if not ok:
+                self.monitor, self.load_message = None, msg
+                self.get_logger().error(f"configure refused: {msg}")
+                return TransitionCallbackReturn.FAILURE
+            self.load_message = msg
+        monitor.counters.update(self.node_counters)  # errors counted before configure stay visible
+        self.guard.counters = monitor.counters
+        self._create_entities(p)
+        self.state = "inactive"
+        self.get_logger().info(f"balance_monitor configured: {self.load_message}")
+        return TransitionCallbackReturn.SUCCESS
+
+    def _create_entities(self, p: dict[str, Any]) -> None:
+        assert self.monitor is not None
+        g, c = self.guard, self.monitor.counters
+        st_q, in_q = qos(p["state_reliability"], p["state_depth"]), qos(p["input_reliability"], p["input_depth"])
+        self.pub_state = self.create_publisher(BalanceState, relative(Topic.BALANCE_STATE), st_q)
         self.pub_alert = self.create_publisher(RiskAlert, relative(Topic.ALERT), ALERT_QOS)
         self.pub_event = self.create_publisher(TrialEvent, relative(Topic.TRIAL_EVENTS), EVENT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, relative(Topic.DIAGNOSTICS), DIAG_QOS)
-        q = qos(in_rel, in_depth)
-        self.create_subscription(ComState, relative(Topic.COM), g.wrap(self.on_com), q, raw=True,
-                                 event_callbacks=lost_callbacks(self.monitor.counters))
-        self.create_subscription(WrenchStamped, relative(Topic.CABLE_FORCE), g.wrap(self.on_cable), q, raw=True)
-        self.create_subscription(WrenchStamped, relative(Topic.SEAT_FORCE), g.wrap(self.on_seat), q, raw=True)
-        if self.use_markers:
-            self.create_subscription(MarkerSet, relative(Topic.MARKERS), g.wrap(self.on_markers), q, raw=True)
+        made = [self.pub_state, self.pub_alert, self.pub_event,
+                self.create_subscription(ComState, relative(Topic.COM), g.wrap(self.on_com), in_q, raw=True,
+                                         event_callbacks=lost_callbacks(c)),
+                self.create_subscription(WrenchStamped, relative(Topic.CABLE_FORCE), g.wrap(self.on_cable), in_q,
+                                         raw=True),
+                self.create_subscription(WrenchStamped, relative(Topic.SEAT_FORCE), g.wrap(self.on_seat), in_q,
+                                         raw=True),
+                self.create_service(LoadProfile, "~/load_profile", g.wrap_service(self.srv_load_profile)),
+                self.create_service(SetStrategy, "~/set_strategy", g.wrap_service(self.srv_set_strategy))]
+        if p["use_markers_for_step"]:
+            made.append(self.create_subscription(MarkerSet, relative(Topic.MARKERS), g.wrap(self.on_markers), in_q,
+                                                 raw=True))
         if p["trial_start_topic"]:
-            self.create_subscription(TrialEvent, p["trial_start_topic"], g.wrap(self.on_trial_event),
-                                     qos(in_rel, max(50, in_depth)))
-        self.create_service(LoadProfile, "~/load_profile", g.wrap_service(self.srv_load_profile))
-        self.create_service(SetStrategy, "~/set_strategy", g.wrap_service(self.srv_set_strategy))
-        self.create_timer(period, g.wrap(self.on_diagnostics))
-        self.get_logger().info(f"balance_monitor: {self.load_message}")
+            made.append(self.create_subscription(TrialEvent, p["trial_start_topic"], g.wrap(self.on_trial_event),
+                                                 qos(p["input_reliability"], max(50, p["input_depth"]))))
+        self._entities = made
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Judge from now on; after an inactive spell the stream is forgotten (UNKNOWN until seated)."""
+        self.active, self.state = True, "active"  # deactivate has reset the stream: UNKNOWN until seated
+        self.get_logger().info("balance_monitor active: judging")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop judging: one RiskAlert UNKNOWN now, then silence on /sts/balance_state."""
+        self._stop_judging("deactivated")
+        self.state = "inactive"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drop the profile, topics and services (back to unconfigured)."""
+        self._destroy_entities()
+        self.monitor, self.profile_path, self.load_message = None, "", "cleaned up: not configured"
+        self.guard.counters = self.node_counters
+        self.state = "unconfigured"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Say UNKNOWN if judging, then release everything."""
+        self._stop_judging("shutting down")
+        self._destroy_entities()
+        self.state = "finalized"
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_judging(self, why: str) -> None:
+        was_active, self.active = self.active, False
+        m = self.monitor
+        if not was_active or m is None:
+            return
+        r = m.risk
+        m.reset(f"the monitor was {why}")
+        alert = AlertSample(stamp_ns=time.time_ns(), trial_id=m.trial_id, subject=m.subject, level=int(RiskLevel.UNKNOWN),
+                            previous_level=int(r.level), predicted_failure=0, percent_sts=math.nan, margin=math.nan,
+                            lead_time=math.nan, reason=f"not judging: balance_monitor {why}")
+        try:
+            self.pub_alert.publish(fill_rclpy(RiskAlert(), alert_fields(alert), alert.stamp_ns,
+                                              m.config.frame_id or "world"))
+        except Exception as exc:  # a context already shut down: nothing more to say
+            self.guard.failed("stop_judging", exc)
+        self.get_logger().warning(f"balance_monitor {why}: not judging (UNKNOWN)")
+
+    def _destroy_entities(self) -> None:
+        for e in self._entities:
+            try:
+                if isinstance(e, Service):
+                    self.destroy_service(e)
+                elif isinstance(e, Subscription):
+                    self.destroy_subscription(e)
+                else:
+                    self.destroy_publisher(e)
+            except Exception as exc:
+                self.guard.failed("cleanup", exc)
+        self._entities = []
+
+    def destroy_node(self) -> None:
+        self.diag.stop()
+        super().destroy_node()
 
     # -- profile -----------------------------------------------------------------------------
     def _load(self, path: str, strategy: str) -> tuple[bool, str]:
         from sts_monitor.io.profile import load_profile
 
+        assert self.monitor is not None
         try:
             prof = load_profile(path)
             msg = self.monitor.load_profile(prof, strategy or None)
@@ -110,6 +232,9 @@ class BalanceMonitorNode(Node):
         return True, f"loaded {path}: {msg}"
 
     def srv_load_profile(self, req: LoadProfile.Request, resp: LoadProfile.Response) -> LoadProfile.Response:
+        if self.monitor is None:
+            resp.success, resp.message = False, "not configured"
+            return resp
         ok, msg = self._load(req.path, req.strategy)
         resp.success, resp.message, resp.subject = ok, msg, self.monitor.subject
         if ok:
@@ -118,6 +243,9 @@ class BalanceMonitorNode(Node):
         return resp
 
     def srv_set_strategy(self, req: SetStrategy.Request, resp: SetStrategy.Response) -> SetStrategy.Response:
+        if self.monitor is None:
+            resp.success, resp.message = False, "not configured"
+            return resp
         if req.strategy not in STRATEGIES:
             resp.success, resp.message = False, f"unknown strategy {req.strategy!r}; use one of {STRATEGIES}"
             return resp
@@ -130,25 +258,38 @@ class BalanceMonitorNode(Node):
         return resp
 
     # -- inputs (raw bytes: sts_monitor.ros_support.receive, shared with bench/soak_malformed.py) --
+    def _judging(self) -> BalanceMonitor | None:
+        """The monitor when active; else None, and the input is counted as ignored."""
+        if self.active and self.monitor is not None:
+            return self.monitor
+        self.guard.counters["ignored_inactive"] += 1
+        return None
+
     def on_cable(self, data: bytes) -> None:
-        wrench_to_monitor(self.monitor, data, "cable")
+        if (m := self._judging()) is not None:
+            wrench_to_monitor(m, data, "cable")
 
     def on_seat(self, data: bytes) -> None:
-        wrench_to_monitor(self.monitor, data, "seat")
+        if (m := self._judging()) is not None:
+            wrench_to_monitor(m, data, "seat")
 
     def on_trial_event(self, msg: TrialEvent) -> None:
-        feed_trial_start(self.monitor, msg)
+        if (m := self._judging()) is not None:
+            feed_trial_start(m, msg)
 
     def on_markers(self, data: bytes) -> None:
-        markers_to_toe(self.monitor, data)
+        if (m := self._judging()) is not None:
+            markers_to_toe(m, data)
 
     def on_com(self, data: bytes) -> None:
         """Raw ComState bytes -> monitor -> raw BalanceState bytes (:mod:`sts_monitor.messages.cdr`; rclpy's
-        deserialisation only for a buffer the fast codec does not accept)."""
+        deserialisation only for CDR of an encapsulation the fast codec does not read)."""
         t_in = now_ns()
+        if (m := self._judging()) is None:
+            return
         self._period["com"] += 1
-        out, frame = com_to_judgement(self.monitor, data)
-        frame_out = self.monitor.config.frame_id or frame
+        out, frame = com_to_judgement(m, data)
+        frame_out = m.config.frame_id or frame
         if out.state is not None:
             sec, nsec = split_ns(out.state.stamp_ns)
             buf = encode_balance_state(out.state, sec, nsec, frame_out, 0.0)
@@ -161,29 +302,15 @@ class BalanceMonitorNode(Node):
         for e in out.events:
             self.pub_event.publish(fill_rclpy(TrialEvent(), event_fields(e), e.stamp_ns, frame_out))
 
-    # -- diagnostics -------------------------------------------------------------------------
+    # -- diagnostics (the DiagnosticsThread's, not the executor's) -------------------------------
     def on_diagnostics(self) -> None:
         t = now_ns()
-        rate = self._period["com"] / max(1e-9, (t - self._last_diag_ns) * 1e-9)
-        self._period["com"], self._last_diag_ns = 0, t
-        p50, p99, pmax = self.latency.percentiles()
-        m = self.monitor
-        c = m.counters
-        problems = {k: int(v) for k, v in c.items() if k not in ("received", "judged") and not k.startswith("alerts_")}
-        values = {"profile": self.profile_path or "(none)", "subject": m.subject or "(none)", "strategy": m.strategy,
-                  "controller": m.config.controller, "map_model": m.config.map_model, "risk_level": m.risk.level.name, "reason": m.risk.reason,
-                  "rate_hz": rate, "latency_p50_ms": p50 * 1e3, "latency_p99_ms": p99 * 1e3,
-                  "latency_max_ms": pmax * 1e3, "last_error": self.guard.last_error or "(none)"}
-        values.update({k: int(v) for k, v in sorted(c.items())})
-        if m.profile is None:
-            level, text = 2, self.load_message
-        elif any(problems.values()):
-            level = 1
-            text = "; ".join(f"{k}={v}" for k, v in sorted(problems.items()) if v)
-        else:
-            level, text = 0, f"ok: {self.load_message}"
-        publish_diagnostics(self, self.pub_diag, [diag_status("sts_monitor/balance_monitor", "balance_monitor",
-                                                              level, text, values)])
+        n, self._period["com"] = self._period["com"], 0
+        rate = n / max(1e-9, (t - self._last_diag_ns) * 1e-9)
+        self._last_diag_ns = t
+        status = balance_monitor_status(self.monitor, self.latency, rate, self.profile_path, self.load_message,
+                                        self.guard.last_error, self.state, self.diag.executor_lag_s())
+        publish_diagnostics(self, self.pub_diag, [status])
 
 
 def main(args: list[str] | None = None) -> int:

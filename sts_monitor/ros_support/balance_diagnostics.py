@@ -30,7 +30,8 @@ def balance_monitor_status(monitor: BalanceMonitor | None, latency: LatencyStats
     m = monitor
     c = snapshot(m.counters)
     p50, p99, pmax = latency.percentiles()
-    problems = {k: int(v) for k, v in c.items() if k not in ("received", "judged") and not k.startswith("alerts_")}
+    problems = {k: int(v) for k, v in c.items() if k not in ("received", "judged", "ignored_inactive")
+                and not k.startswith("alerts_")}
     values.update({"profile": profile_path or "(none)", "subject": m.subject or "(none)", "strategy": m.strategy,
                    "controller": m.config.controller, "map_model": m.config.map_model, "risk_level": m.risk.level.name,
                    "reason": m.risk.reason, "rate_hz": rate_hz, "latency_p50_ms": p50 * 1e3,

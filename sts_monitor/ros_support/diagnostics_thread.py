@@ -74,7 +74,10 @@ class DiagnosticsThread:
         self.published = 0
         self.errors = 0
         self.longest_gap_s = 0.0
+        self.longest_gap_cpu_s = 0.0  # CPU time the whole process got during that gap
+        self.gaps_over_0_6_s = 0  # gaps between two publishes longer than 0.6 s (issue 13's bound)
         self._last: float | None = None
+        self._last_cpu = 0.0
 
     # -- executor watchdog ------------------------------------------------------------------
     def executor_alive(self) -> None:
@@ -109,7 +112,7 @@ class DiagnosticsThread:
     def _run(self) -> None:
         due = time.monotonic() + self.period_s
         while not self._stop.wait(max(0.0, due - time.monotonic())):
-            now = time.monotonic()
+            now, cpu = time.monotonic(), time.process_time()
             try:
                 self._publish()
                 self.published += 1
@@ -121,8 +124,11 @@ class DiagnosticsThread:
                     except Exception:
                         pass
             if self._last is not None:
-                self.longest_gap_s = max(self.longest_gap_s, now - self._last)
-            self._last = now
+                gap = now - self._last
+                if gap > self.longest_gap_s:
+                    self.longest_gap_s, self.longest_gap_cpu_s = gap, cpu - self._last_cpu
+                self.gaps_over_0_6_s += gap > 0.6
+            self._last, self._last_cpu = now, cpu
             due += self.period_s
             if due < now:  # the whole process was stalled: resume the schedule, no burst
                 due = now + self.period_s

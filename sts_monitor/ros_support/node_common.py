@@ -15,6 +15,7 @@ import rclpy
 import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.lifecycle import LifecycleNode
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -186,11 +187,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, executo
         code = 2
     finally:
         if node is not None:
-            if hasattr(node, "on_shutdown"):
-                try:
+            try:
+                if isinstance(node, LifecycleNode):  # the shutdown transition (its on_shutdown), if not done
+                    if node._state_machine.current_state[1] != "finalized":  # noqa: SLF001 - no public getter
+                        node.trigger_shutdown()
+                elif hasattr(node, "on_shutdown"):
                     node.on_shutdown()
-                except Exception as exc:  # never block shutdown
-                    print(f"shutdown: {exc}", file=sys.stderr)
+            except Exception as exc:  # never block shutdown
+                print(f"shutdown: {exc}", file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
