@@ -49,6 +49,7 @@ The last line is one JSON object.
 from __future__ import annotations
 
 import argparse
+import gc
 import itertools
 import math
 import json
@@ -262,18 +263,35 @@ def run(stream: list[tuple[str, bytes]], loops: int, garbage: float, seed: int, 
     diag = DiagnosticsThread(diag_period, lambda: serialize_message(DiagnosticArray(status=[balance_monitor_status(
         monitor, latency, 0.0, "config/demo_profile/S01.npz", "soak", "", "active", diag.executor_lag_s())])),
         name="soak-diagnostics")
+    gc.collect()
+    gc.freeze()  # as run_node does once a node is built: the per-message path does not rescan the profile
     rss0 = rss_kb()
     cpu0 = time.process_time()
+    next_note = time.perf_counter() + 60.0
     rss_loops: list[int] = []
     t_start = time.perf_counter()
     carry = 0.0
+    done_fraction = 1.0
     last_markers = stream[0][1]
     diag.start()
+    def done() -> bool:
+        return time.perf_counter() - t_start >= 60 * minutes and n_bad >= min_bad
+
     for loop in itertools.count():
-        if loop >= loops and time.perf_counter() - t_start >= 60 * minutes and n_bad >= min_bad:
+        if loop >= loops and done():
             break
         shift = loop * period
-        for topic, data in stream:
+        for i_msg, (topic, data) in enumerate(stream):
+            if i_msg % 1000 == 0 and i_msg:
+                if loop >= loops and done():
+                    done_fraction = i_msg / len(stream)  # the goals are met in the middle of a loop: stop there
+                    break
+                if time.perf_counter() >= next_note:
+                    next_note = time.perf_counter() + 60.0
+                    print(f"[{label}] loop {loop + 1}, message {i_msg}: {time.perf_counter() - t_start:7.1f} s wall, "
+                          f"{n_good} good, {n_bad} bad, crashes {crashes}, OK on garbage {ok_on_garbage}, "
+                          f"uncounted {uncounted}, RSS {rss_kb()} kB, longest diagnostics gap {diag.longest_gap_s:.3f} s",
+                          file=sys.stderr, flush=True)
             data = restamp(data, stamp_of(data) + shift) if shift else data
             t0 = time.perf_counter_ns()
             if topic == "/sts/markers":
@@ -336,7 +354,8 @@ def run(stream: list[tuple[str, bytes]], loops: int, garbage: float, seed: int, 
     growth = rss_loops[-1] - rss_loops[0] if rss_loops else 0
     return {"good_markersets": n_good, "bad_messages": n_bad, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
             "good_per_s": round(n_good / wall, 1), "bad_per_s": round(n_bad / wall, 1),
-            "loops": len(rss_loops), "data_minutes": round(len(rss_loops) * period / NS / 60, 2),
+            "loops": round(len(rss_loops) - 1 + done_fraction, 3) if rss_loops else 0,
+            "data_minutes": round((len(rss_loops) - 1 + done_fraction) * period / NS / 60, 2) if rss_loops else 0.0,
             "good_latency_us": lat_good.summary_us(), "bad_latency_us": lat_bad.summary_us(),
             "unknown_share": round(levels[3] / max(1, judged), 4), "levels": {str(k): v for k, v in sorted(levels.items())},
             "crashes": crashes, "ok_on_garbage": ok_on_garbage, "uncounted": uncounted,

@@ -96,6 +96,10 @@ class DiagnosticsThread:
 
     # -- thread -----------------------------------------------------------------------------
     def start(self) -> DiagnosticsThread:
+        """Publish once now, in the caller's thread (the node reports its state at once, and the
+        first publish's one-time costs, ~1 s of lazy imports and type-support loading on a loaded
+        machine, are paid before the schedule starts), then every ``period_s`` from the thread."""
+        self._publish_once(time.monotonic(), time.process_time(), first=True)
         self._thread.start()
         return self
 
@@ -109,26 +113,31 @@ class DiagnosticsThread:
     def running(self) -> bool:
         return self._thread.is_alive() and not self._stop.is_set()
 
+    def _publish_once(self, now: float, cpu: float, first: bool = False) -> None:
+        try:
+            self._publish()
+            self.published += 1
+        except Exception as exc:  # a failed publish must not end the schedule
+            self.errors += 1
+            if self._on_error is not None:
+                try:
+                    self._on_error(exc)
+                except Exception:
+                    pass
+        if first:  # gaps count from the end of the first publish
+            now, cpu = time.monotonic(), time.process_time()
+        elif self._last is not None:
+            gap = now - self._last
+            if gap > self.longest_gap_s:
+                self.longest_gap_s, self.longest_gap_cpu_s = gap, cpu - self._last_cpu
+            self.gaps_over_0_6_s += gap > 0.6
+        self._last, self._last_cpu = now, cpu
+
     def _run(self) -> None:
         due = time.monotonic() + self.period_s
         while not self._stop.wait(max(0.0, due - time.monotonic())):
-            now, cpu = time.monotonic(), time.process_time()
-            try:
-                self._publish()
-                self.published += 1
-            except Exception as exc:  # a failed publish must not end the schedule
-                self.errors += 1
-                if self._on_error is not None:
-                    try:
-                        self._on_error(exc)
-                    except Exception:
-                        pass
-            if self._last is not None:
-                gap = now - self._last
-                if gap > self.longest_gap_s:
-                    self.longest_gap_s, self.longest_gap_cpu_s = gap, cpu - self._last_cpu
-                self.gaps_over_0_6_s += gap > 0.6
-            self._last, self._last_cpu = now, cpu
+            now = time.monotonic()
+            self._publish_once(now, time.process_time())
             due += self.period_s
             if due < now:  # the whole process was stalled: resume the schedule, no burst
                 due = now + self.period_s
