@@ -20,4 +20,4 @@
     input_depth: 10
     output_reliability: "reliable"
     output_depth: 50
-    diagnostics_period: 1.0   # /diagnostics period [s]
+    diagnostics_period: 0.25  # /diagnostics period [s] (from a thread of its own)

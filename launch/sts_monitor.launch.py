@@ -7,7 +7,9 @@ this file only declares its arguments and turns the plan into ``launch_ros`` Nod
 ``profile:=/path/S01.npz``, ``strategy:=natural|momentum_transfer|quasi_static`` (or N|MT|QS),
 ``controller:=``, ``namespace:=rig1`` (every node and topic under /rig1), ``use_com_estimator:=false``
 (an external CoM source publishes sts/com), ``mocap_adapter:=true mocap_params:=lab.yaml`` (the
-lab's marker stream in), ``dashboard:=``, ``dashboard_port:=``, ``scene_markers:=``.
+lab's marker stream in), ``dashboard:=``, ``dashboard_port:=``, ``scene_markers:=``,
+``autostart:=false`` (balance_monitor is a lifecycle node; by default it configures and activates
+itself, with false it waits for ``ros2 lifecycle set /balance_monitor configure`` then ``activate``).
 In a pip venv (no ``launch`` package) start the same nodes as plain processes; docs/lab_setup.md
 gives the commands.
 """

@@ -4,7 +4,8 @@
   The rules that protect the subject:
     * only perturbation_manager publishes /sts/perturbation/command and /sts/rig/heartbeat;
     * only the operator (and the e-stop button driver) publishes /sts/estop;
-    * only the operator may call /perturbation_manager/arm and the manager's lifecycle services;
+    * only the operator may call /perturbation_manager/arm and the manager's and the monitor's
+      lifecycle services;
     * only balance_monitor publishes /sts/balance_state, /sts/alert and /sts/trial_events;
     * only rig_driver publishes /sts/cable_force and /sts/rig/pulse_report.
   A topic or service not granted here is denied (DDS Security permissions deny by default).
@@ -83,6 +84,7 @@
             <topic>diagnostics</topic>
             <topic>rosout</topic>
             <topic>parameter_events</topic>
+            <topic>balance_monitor/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>sts/com</topic>
@@ -97,6 +99,11 @@
             <service>balance_monitor/load_profile</service>
             <service>balance_monitor/*parameter*</service>
             <service>balance_monitor/get_type_description</service>
+            <service>balance_monitor/change_state</service>
+            <service>balance_monitor/get_state</service>
+            <service>balance_monitor/get_available_states</service>
+            <service>balance_monitor/get_available_transitions</service>
+            <service>balance_monitor/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -137,6 +144,7 @@
             <topic>sts/perturbation/cue</topic>
             <topic>sts/rig/pulse_report</topic>
             <topic>perturbation_manager/transition_event</topic>
+            <topic>balance_monitor/transition_event</topic>
             <topic>parameter_events</topic>
           </topics>
           <services request="ALLOW">
@@ -145,6 +153,8 @@
             <service>perturbation_manager/get_state</service>
             <service>balance_monitor/set_strategy</service>
             <service>balance_monitor/load_profile</service>
+            <service>balance_monitor/change_state</service>
+            <service>balance_monitor/get_state</service>
           </services>
         </profile>
       </profiles>

@@ -39,6 +39,8 @@ LAUNCH_ARGUMENTS: dict[str, tuple[str, str]] = {
     "dashboard": ("true", "serve the operator dashboard (sts_dashboard, localhost)"),
     "dashboard_port": ("8080", "dashboard TCP port"),
     "scene_markers": ("true", "publish sts/visualization/markers (MarkerArray) for RViz / Foxglove"),
+    "autostart": ("true", "balance_monitor configures and activates itself (false: it waits, unconfigured, for "
+                          "`ros2 lifecycle set <ns>/balance_monitor configure` and `activate`)"),
 }
 
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
@@ -132,6 +134,8 @@ def launch_plan(args: Mapping[str, str], share: Path) -> list[NodeLaunch]:
     monitor: dict[str, Override] = {**with_profile, "strategy": strategy}
     if a["controller"].strip():
         monitor["controller"] = a["controller"].strip()
+    if not _flag(a, "autostart"):  # config/balance_monitor.yaml says true
+        monitor["autostart"] = False
     nodes: list[NodeLaunch] = []
     if _flag(a, "mocap_adapter"):
         mocap = Path(a["mocap_params"]).expanduser().resolve() if a["mocap_params"].strip() else cfg / "mocap_adapter.yaml"

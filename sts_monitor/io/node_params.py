@@ -142,7 +142,7 @@ COM_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "input_depth": (10, "markers keep-last depth", 1, 100000),
     "output_reliability": ("reliable", "ComState QoS: reliable | best_effort", None, None),
     "output_depth": (50, "ComState keep-last depth", 1, 100000),
-    "diagnostics_period": (1.0, "period of /diagnostics [s]", 0.05, 60.0),
+    "diagnostics_period": (0.25, "period of /diagnostics [s] (published from a thread of its own)", 0.05, 60.0),
 }
 
 

@@ -99,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
                 from rclpy.serialization import deserialize_message
 
                 from sts_monitor.io.labels import trial_start_strategy
+                from sts_monitor.ros_support.strategy_request import strategy_request
                 from sts_monitor_msgs.msg import TrialEvent
                 from sts_monitor_msgs.srv import SetStrategy
 
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
                 if strategy_cli is not None and topic == Topic.TRIAL_EVENTS:
                     st = trial_start_strategy(deserialize_message(data, TrialEvent))
                     if st and st != current:
-                        fut = strategy_cli.call_async(SetStrategy.Request(strategy=st))
+                        fut = strategy_cli.call_async(strategy_request(st))  # exactly N, MT or QS
                         end = time.monotonic() + 300
                         while not fut.done() and time.monotonic() < end:
                             rclpy.spin_once(node, timeout_sec=0.05)

@@ -30,6 +30,7 @@ from sts_monitor.messages.cdr import encode_com_state
 from sts_monitor.messages.conversions import split_ns
 from sts_monitor.io.node_params import COM_PARAMS, RENAMED, com_estimator
 from sts_monitor.ros_support.callback_guard import CallbackGuard
+from sts_monitor.ros_support.diagnostics_thread import EXECUTOR_STALL_S, DiagnosticsThread, snapshot
 from sts_monitor.ros_support.receive import markers_to_com
 from sts_monitor.ros_support.node_common import (refuse_unknown_parameters, DIAG_QOS, lost_callbacks, LatencyStats, declare, diag_status, now_ns, publish_diagnostics,
                                          qos, run_node)
@@ -68,7 +69,11 @@ class ComEstimatorNode(Node):
         self.create_subscription(MarkerSet, relative(Topic.MARKERS), self.guard.wrap(self.on_markers), qos(in_rel, in_depth),
                                  raw=True,
                                  event_callbacks=lost_callbacks(self.counters))
-        self.create_timer(period, self.guard.wrap(self.on_diagnostics))
+        # /diagnostics from a thread of their own: no callback or backlog delays them (issue 13)
+        self.diag = DiagnosticsThread(period, self.on_diagnostics, lambda exc: self.guard.failed("on_diagnostics", exc),
+                                      name="com_estimator_diag")
+        self.diag.watch_executor(self, self.guard.wrap)
+        self.diag.start()
         self.get_logger().info(f"com_estimator: {self.est.segment_table_name}, {self.rate_hz:g} Hz, lag {self.est.lag * 1e3:.1f} ms")
 
     def on_markers(self, data: bytes) -> None:
@@ -89,7 +94,7 @@ class ComEstimatorNode(Node):
         rate = self._period_count / max(1e-9, (t - self._last_diag_ns) * 1e-9)
         self._period_count, self._last_diag_ns = 0, t
         p50, p99, pmax = self.latency.percentiles()
-        c = self.counters
+        c = Counter(snapshot(self.counters))  # the executor thread writes them meanwhile
         bad = c["wrong_frame"] + c["dropped_stamp"] + c["dropped_data"] + c["malformed"] + c["undecodable"] \
             + c["rejected"] + c["callback_errors"]
         values = {"rate_hz": rate, "latency_p50_ms": p50 * 1e3, "latency_p99_ms": p99 * 1e3,
@@ -99,12 +104,21 @@ class ComEstimatorNode(Node):
         values["missing_frames"] = int(self.est.missing_frames)
         bad += c["dds_lost"] + self.est.missing_frames
         values["measured_frame_rate_hz"] = self.est.measured_rate_hz
+        lag = self.diag.executor_lag_s()
+        values["executor_lag_s"] = round(lag, 3)
         level = 1 if bad or self.est.rate_mismatch else 0
         msg = "ok" if not bad else f"{bad} bad frames so far (see counters)"
+        if lag > EXECUTOR_STALL_S:
+            level, msg = 2, f"executor stalled: no callback for {lag:.1f} s; " + msg
         if self.est.rate_mismatch:
             msg = (f"frames arrive at {self.est.measured_rate_hz:.0f} Hz but rate_hz is {self.est.rate_hz:g}: "
                    "set rate_hz to the capture rate; " + msg)
         publish_diagnostics(self, self.pub_diag, [diag_status("sts_monitor/com_estimator", "com_estimator", level, msg, values)])
+
+
+    def destroy_node(self) -> None:
+        self.diag.stop()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -50,6 +50,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from sts_monitor.ros_support.node_common import refuse_unknown_parameters
+from sts_monitor.ros_support.strategy_request import StrategyRequestError, strategy_request
 from sts_monitor.core.rig.interlocks import InterlockConfig, Interlocks
 from sts_monitor.core.rig.protocol import PlannedTrial, build_plan
 from sts_monitor.core.rig.trial_log import TrialBook, TrialLog
@@ -364,8 +365,13 @@ class PerturbationManager(LifecycleNode):
     def _request_strategy(self, a: RequestStrategy) -> None:
         if self.strategy_client is None:
             return
+        try:
+            request = strategy_request(a.strategy)  # exactly N, MT or QS: the wire cannot carry a NUL
+        except StrategyRequestError as exc:
+            self._fault(str(exc))
+            return
         if self.strategy_client.service_is_ready():
-            self.strategy_client.call_async(SetStrategy.Request(strategy=a.strategy))
+            self.strategy_client.call_async(request)
         else:
             self.get_logger().warning(f"{self.strategy_client.srv_name} not available; the monitor checks "
                                       f"'{a.current}', the trial needs '{a.strategy}'")

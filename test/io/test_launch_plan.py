@@ -45,13 +45,13 @@ def test_every_argument_changes_what_it_names(tmp_path: Path) -> None:
     prof = tmp_path / "S07.npz"
     args = {"profile": str(prof), "strategy": "QS", "controller": "naive", "namespace": "/rig2/",
             "use_com_estimator": "false", "mocap_adapter": "true", "mocap_params": str(tmp_path / "lab.yaml"),
-            "dashboard": "True", "dashboard_port": "8099", "scene_markers": "0"}
+            "dashboard": "True", "dashboard_port": "8099", "scene_markers": "0", "autostart": "false"}
     assert set(args) == set(LAUNCH_ARGUMENTS)
     nodes = _by_name(launch_plan(args, SHARE))
     assert list(nodes) == ["mocap_adapter", "balance_monitor", "sts_dashboard"]
     assert {n.namespace for n in nodes.values()} == {"/rig2"}
     assert nodes["balance_monitor"].overrides == {"profile": str(prof.resolve()), "strategy": "quasi_static",
-                                                  "controller": "naive"}
+                                                  "controller": "naive", "autostart": False}
     assert nodes["mocap_adapter"].param_files == (tmp_path / "lab.yaml",)
     assert nodes["sts_dashboard"].overrides == {"port": 8099}
     ros = nodes["balance_monitor"].ros_arguments(tmp_path / "o.yaml")

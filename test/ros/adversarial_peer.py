@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import random
 import sys
 import time
@@ -84,10 +85,13 @@ def main() -> None:
     node.create_subscription(BalanceState, "/sts/balance_state", states.append, Q)
 
     diag_rx: dict[str, list[float]] = {}
+    diag_tx: dict[str, list[tuple[float, float]]] = {}  # (received, monotonic) by the header stamp: when published
 
     def on_diag(msg: DiagnosticArray) -> None:
         for s in msg.status:
             diag_rx.setdefault(s.name, []).append(time.monotonic())
+            sent = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9  # the node's system clock
+            diag_tx.setdefault(s.name, []).append((sent, time.time()))
             lv = int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level)
             diags[s.name] = {"level": lv, "message": s.message, **{kv.key: kv.value for kv in s.values}}
 
@@ -143,7 +147,7 @@ def main() -> None:
     marks: dict[str, list[int]] = {}
     good(400)  # the filter warms up, the subject is seen seated: OK
     marks["good"] = [t]
-    attacks_from = time.monotonic()
+    attacks_from, attacks_from_wall = time.monotonic(), time.time()
     def wait_for(ns: int, timeout: float = 30.0) -> None:
         end = time.monotonic() + timeout
         while time.monotonic() < end and not any(
@@ -159,7 +163,7 @@ def main() -> None:
         after = good(1)
         good(119)
         marks[name] = [before, after, t, before + DT // 2]  # the last: the stamp of an injected sample
-    attacks_to = time.monotonic()
+    attacks_to, attacks_to_wall = time.monotonic(), time.time()
     good(200)
     end = t
     wait = time.monotonic() + 60
@@ -172,7 +176,13 @@ def main() -> None:
     # the longest silence of each node's /diagnostics while the attacks ran [s]
     silence = {name: max(np.diff([attacks_from] + [x for x in rx if attacks_from <= x <= attacks_to] + [attacks_to]))
                for name, rx in diag_rx.items()}
-    out = {"risk": {k: [by_stamp.get(v) for v in vs] for k, vs in marks.items()}, "window": window,
+    # ... and between the stamps of consecutive statuses: how long the node itself went without
+    # publishing (this peer's own pauses, e.g. building the 20 000-marker set, not included)
+    silence_tx = {name: max(np.diff([attacks_from_wall] + [x for x, _ in tx if attacks_from_wall <= x <= attacks_to_wall]
+                                    + [attacks_to_wall]))
+                  for name, tx in diag_tx.items()}
+    out = {"diagnostics_silence_published_s": {k: round(float(v), 3) for k, v in silence_tx.items()},
+           "load_average": round(os.getloadavg()[0], 2), "risk": {k: [by_stamp.get(v) for v in vs] for k, vs in marks.items()}, "window": window,
            "diagnostics_silence_s": {k: round(float(v), 3) for k, v in silence.items()},
            "n_states": len(states),
            "end_risk": by_stamp.get(end), "diagnostics": diags}

@@ -31,7 +31,7 @@ DOUBTS = ("garbage_com", "garbage_markers", "garbage_cable", "garbage_seat", "st
 def test_garbage_and_extreme_messages_never_kill_or_fool_the_nodes(ros_env, tmp_path) -> None:
     prof = save_profile(make_profile("S99"), tmp_path / "S99.npz")
     cfg = default_config_dir()
-    rel = {"input_reliability": "reliable", "input_depth": 500, "diagnostics_period": 0.5}
+    rel = {"input_reliability": "reliable", "input_depth": 500}  # diagnostics every 0.25 s (config)
     com = spawn_node("sts_monitor.ros.com_estimator_node", {**rel, "output_depth": 500}, ros_env,
                      tmp_path / "com.log", params_file=cfg / "com_estimator.yaml")
     mon = spawn_node("sts_monitor.ros.balance_monitor_node",
@@ -70,8 +70,10 @@ def test_garbage_and_extreme_messages_never_kill_or_fool_the_nodes(ros_env, tmp_
     assert dm["level"] >= 1 and dc["level"] >= 1  # WARN: they say so
     assert int(dc["undecodable"]) + int(dc.get("malformed", 0)) >= 1 and int(dc["rejected"]) >= 1, dc
     assert int(dc.get("callback_errors", 0)) == 0, dc
-    # /diagnostics (every 0.5 s here) kept coming while the attacks ran: no node stalled. The issue
-    # asks for <= 0.6 s; the bound is looser for a loaded 2-core machine, the figure is printed
+    # /diagnostics (every 0.25 s, from a thread of their own) kept coming while the attacks ran: no
+    # node stalled. The issue asks for <= 0.6 s; the bound is looser for a loaded 2-core machine (no
+    # timed assertions), the figures are printed: as received here, and between the publish stamps
     silence = res["diagnostics_silence_s"]
-    print("longest /diagnostics silence during the attacks [s]:", silence)
+    print("longest /diagnostics silence during the attacks [s], received:", silence, "published:",
+          res["diagnostics_silence_published_s"], "load average", res["load_average"])
     assert silence["sts_monitor/balance_monitor"] < 1.5 and silence["sts_monitor/com_estimator"] < 1.5, silence
