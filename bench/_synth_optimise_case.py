@@ -43,7 +43,7 @@ def main() -> None:
         "wall_s": wall, "cpu_s": cpu, "load_after": os.getloadavg()[0],
         "cost": res.cost, "converged": bool(res.converged), "feasible": bool(res.history[-1].feasible),
         "duration_s": res.events().duration,
-        "passes": [[list(h.degrees), h.cost, h.iterations, h.duration] for h in res.history],
+        "passes": [[list(h.degrees), h.cost, h.iterations, h.duration, getattr(h, "cpu_s", None)] for h in res.history],
         "paths": {"times": [t.tolist() for t in res.paths.times], "values": [v.tolist() for v in res.paths.values],
                   "seat_height": res.paths.seat_height, "postures": res.paths.postures.__dict__},
     }))

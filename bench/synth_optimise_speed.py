@@ -104,6 +104,9 @@ def main() -> None:
                   f"{r['load_before']:.1f}->{r['load_after']:.1f}  T {r['duration_s']:.3f} s  cost {r['cost']:.1f}  "
                   f"cost@{a.check_grid} {r['common_cost']:.1f}  degree {max(r['passes'][-1][0])}  "
                   f"feasible {r['feasible']}  converged {r['converged']}", flush=True)
+            for deg, cost, nit, dur, cpu in r["passes"]:
+                print(f"    pass degree {max(deg):2d}  iterations {nit:3d}  cost {cost:.1f}  T {dur:.3f} s"
+                      + (f"  cpu {cpu:.1f} s" if cpu is not None else ""), flush=True)
         if "baseline" in row and "current" in row:
             b, c = row["baseline"], row["current"]
             row["cpu_speedup"] = b["cpu_s"] / c["cpu_s"]
