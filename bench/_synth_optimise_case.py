@@ -23,6 +23,7 @@ def main() -> None:
     ap.add_argument("--strategy", required=True)
     ap.add_argument("--max-degree", type=int, required=True)
     ap.add_argument("--initial-duration", type=float, default=3.5)
+    ap.add_argument("--gradient", default="", help="optimize_sts's gradient method (this tree only; '' = its default)")
     a = ap.parse_args()
     from sts_monitor.core.synth import motion as mot
     from sts_monitor.core.synth import optimizer as so
@@ -36,8 +37,9 @@ def main() -> None:
     body = ss.subject_body(sub)
     weights = so.strategy_weights(a.strategy, sub.pace_of(a.strategy))
     t0, c0 = time.perf_counter(), time.process_time()
+    extra = {"gradient": a.gradient} if a.gradient else {}
     res = so.optimize_sts(body, sub.seat_height, a.strategy, weights=weights, max_degree=a.max_degree,
-                          initial_duration=a.initial_duration)
+                          initial_duration=a.initial_duration, **extra)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     print(json.dumps({
         "wall_s": wall, "cpu_s": cpu, "load_after": os.getloadavg()[0],

@@ -10,8 +10,17 @@ speed-up in CPU time, and whether the optimum is the same: the event-defined dur
 of both returned motions evaluated by this tree's cost (eq. 6 with the torque-rate and strategy
 terms) on one common fine grid (``--check-grid`` points), so quadrature differences do not count.
 
+``--gradient chain|batch`` picks this tree's gradient method (optimizer.optimize_sts).
+
+Measured (issue 16, 17 Dec 2026, shared machine at load 9-19, so read the CPU times; degree cap 7):
+S02 QS baseline 33.7 s CPU, T 2.605 s, cost@961 40295.3; chain rule 32.6 s, 2.605 s, -0.25 %;
+batch (this tree's default) 34.1 s, bit-identical cost 39946.197361354934. S04 N baseline 18.3 s,
+T 2.000 s; chain rule 26.1 s, T 2.035 s, +0.35 % (another SLSQP path with more polish). Per pass
+(S02 QS, batch): degree 6 6.5 s, degree 7 5.3 s, polish on 241 points 6.1 s, on 481 points 14.5 s:
+the polish is two thirds of the CPU time.
+
 Run:  OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/synth_optimise_speed.py [--cases S02:QS,S04:N]
-      [--max-degree 8] [--baseline-rev d1cc1d9]
+      [--max-degree 8] [--baseline-rev d1cc1d9] [--gradient chain]
 Prints a readable table; the last line is one JSON object.
 """
 
@@ -57,6 +66,8 @@ def _run(code_root: Path, case: tuple[str, str], a: argparse.Namespace) -> dict:
     cmd = [sys.executable, str(REPO / "bench" / "_synth_optimise_case.py"), "--seed", str(a.seed),
            "--subjects", str(a.subjects), "--subject", case[0], "--strategy", case[1],
            "--max-degree", str(a.max_degree)]
+    if a.gradient and code_root == REPO:
+        cmd += ["--gradient", a.gradient]
     load0 = os.getloadavg()[0]
     out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True, cwd=str(code_root)).stdout
     r = json.loads(out.strip().splitlines()[-1])
@@ -83,6 +94,7 @@ def main() -> None:
     ap.add_argument("--check-grid", type=int, default=961)
     ap.add_argument("--cache-root", type=Path, default=Path("/tmp/sts_bench_optimise_speed"))
     ap.add_argument("--arms", default="baseline,current")
+    ap.add_argument("--gradient", default="", help="the current arm's gradient method (chain or batch; '' = default)")
     a = ap.parse_args()
     cases = [tuple(c.split(":")) for c in a.cases.split(",") if c]
     roots = {"baseline": _baseline_tree(a.baseline_rev, a.cache_root), "current": REPO}

@@ -7,9 +7,14 @@ routine stops when an elevation lowers the cost by less than ``rtol`` (default 1
 stopping rule on the cost; ``max_degree`` is only a safety cap, and a result that reaches it
 unconverged says so (``OptimalMotion.converged``). scipy's SLSQP replaces MATLAB's fmincon;
 values alone for the line search.
-Gradients: the chain rule through the samples (:mod:`cost_gradient`: the three-link model
-differentiated at each sample in its nine controls, the paths in their parameters), the batch of
-forward differences only where a value is not finite (``gradient_method="batch"`` forces it).
+Gradients: one batch of forward differences in all parameters (default), or the chain rule through
+the samples (``gradient="chain"``, :mod:`cost_gradient`: the three-link model differentiated at each
+sample in its nine controls, the paths in their parameters; the batch where a value is not finite).
+Both agree to ~1e-4 of the largest entry, but SLSQP then takes another path to a slightly different
+optimum (seed 2026 S04 N, degree 7: duration 2.000 -> 2.035 s, cost +0.35 %), and the chain rule is
+no faster over a whole optimisation (bench/synth_optimise_speed.py, same CPU time within the noise;
+per SLSQP iteration 51 -> 45 ms at degree 8, 375 -> 383 ms at degree 13): the batch stays the
+default so that cached motions and simulated sessions keep their values bit for bit.
 
 How the paper's requirements are met:
 
@@ -107,13 +112,13 @@ class OptimalMotion:
 class _Batch:
     """Cost and constraints with their gradients for SLSQP.
 
-    Values are evaluated for the point alone (SLSQP's line search asks for many); gradients by the
-    chain rule through the samples (:mod:`cost_gradient`), or from one batched evaluation of the
-    ``size`` forward perturbations (``gradient_method="batch"``, and wherever a value is not finite).
+    Values are evaluated for the point alone (SLSQP's line search asks for many); gradients from one
+    batched evaluation of the ``size`` forward perturbations, or (``gradient_method="chain"``) by the
+    chain rule through the samples (:mod:`cost_gradient`; the batch wherever a value is not finite).
     """
 
     def __init__(self, body: tlm.ThreeLinkBody, layout: PathLayout, weights: CostWeights, n_grid: int, phase: str,
-                 h: float = cg.H, gradient_method: str = "chain") -> None:
+                 h: float = cg.H, gradient_method: str = "batch") -> None:
         self.body, self.layout, self.weights, self.n_grid, self.phase, self.h = body, layout, weights, n_grid, phase, h
         self.gradient_method = gradient_method
         self.scale = (body.mass * tlm.G * (body.lengths[0] + body.lengths[1])) ** 2
@@ -175,7 +180,7 @@ class _Batch:
 
 
 def _minimize(body: tlm.ThreeLinkBody, layout: PathLayout, p0: Array, weights: CostWeights, phase: str,
-              maxiter: int, n_grid: int, gradient: str = "chain") -> tuple[Array, int]:
+              maxiter: int, n_grid: int, gradient: str = "batch") -> tuple[Array, int]:
     """One SLSQP pass. ``phase='feasible'`` minimises the squared violations (the paper's
     initial problem on eq. 4); ``phase='optimal'`` minimises the cost subject to the constraints.
     A pass that ends worse than it started keeps its start."""
@@ -270,7 +275,7 @@ def optimize_sts(
     initial_duration: float = 3.5,
     polish: int = 2,
     weights: CostWeights | None = None,
-    gradient: str = "chain",
+    gradient: str = "batch",
 ) -> OptimalMotion:
     """Find the optimal sit-to-stand of a body from a seat (Norman-Gerum & McPhee Fig. 3).
 
@@ -299,8 +304,9 @@ def optimize_sts(
         between the quadrature points (checked on a 1 ms grid).
     weights : CostWeights, optional
         Override the strategy's weights (experiments, the seat study's calibration).
-    gradient : {"chain", "batch"}
-        How SLSQP's gradients are formed (module docstring); "batch" is the previous method (benches).
+    gradient : {"batch", "chain"}
+        How SLSQP's gradients are formed (module docstring); "batch" (default) gives the established
+        optimum bit for bit.
 
     Returns
     -------
