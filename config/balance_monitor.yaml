@@ -12,10 +12,11 @@
     perturbation_threshold: 10.0  # cable force above its running baseline that marks a pull [N]
     max_invalid_s: 0.5        # longer invalid runs abandon the trial [s]
     restart_jump_s: 1.0       # a stamp this far off the stream clock is dropped; 5 in a row behind restart [s]
-    online_calibration: false # judge with the profile's per-set basin dilation (fit --online) when it has one
+    online_calibration: true  # judge with the profile's per-set basin dilation (fit --online) when it has one;
+                              # a profile without it is judged with the plain basins (said on /diagnostics)
     dilation_scale: 1.0       # share a of that dilation used (set k: 1 + a (d_k - 1)) until a pull is seen
-    dilation_scale_after_pull: 1.0  # ... and once a pull was seen in the rise (bench/online_levers.py)
-    origin_from_toe: false    # basin origin x = this trial's seated toe marker (Holmes 2020 §2.2.1)
+    dilation_scale_after_pull: 0.0  # ... and once a pull was seen in the rise (bench/online_levers.py)
+    origin_from_toe: true     # basin origin x = this trial's seated toe marker (Holmes 2020 §2.2.1)
     segmentation:
       lag: 0.12               # onset, T_hat and events run on a copy of /sts/com smoothed to this total
                               # lag (acceleration thresholds); the basin judges the newest state [s]
@@ -37,7 +38,7 @@
     risk:
       caution_margin: 0.15    # CAUTION when 1 - beta < this
       hysteresis: 0.05        # a milder level needs the margin to clear its threshold by this
-      enter_s: 0.00625        # a more severe level once asked for this long (3 samples at 480 Hz) [s]
+      enter_s: 0.03           # a more severe level once asked for this long (DANGER: 30 ms outside) [s]
       exit_s: 0.05            # a milder level once clear this long (24 samples at 480 Hz) [s]
       map_caution: true       # an unstable Pai-Patton state raises CAUTION
     trial_start_topic: "sts/perturbation/cue"  # TRIAL_STARTs here name the trials on every output ('' = none);

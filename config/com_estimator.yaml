@@ -3,12 +3,12 @@
 /**/com_estimator:     # any namespace
   ros__parameters:
     rate_hz: 480.0            # nominal marker frame rate [Hz]
-    window_s: 0.24            # causal local polynomial (Savitzky-Golay) window [s]
-    lag_s: 0.12               # evaluation point behind the newest frame: the stated lag (ComState.filter_lag) [s]
-    order: 2                  # degree of the local polynomial. 2 / 0.24 s / 0.12 s: the centred quadratic
-                              # (pos, vel, acc exact up to cubics, one lag). The low-lag option of issue 18:
-                              # order 4, window_s 0.25, lag_s 0.03 (bench/estimator_lag.py,
-                              # docs/exoskeleton_contract.md for what it does to the alarms)
+    window_s: 0.25            # causal local polynomial (Savitzky-Golay) window [s]
+    lag_s: 0.03               # evaluation point behind the newest frame: the stated lag (ComState.filter_lag) [s]
+    order: 4                  # degree of the local polynomial. 4 / 0.25 s / 0.03 s: the low-lag estimator of
+                              # issue 18 (bench/estimator_lag.py), judged with basins calibrated on its own
+                              # states (fit --online; docs/exoskeleton_contract.md §9). The former default,
+                              # the centred quadratic: order 2, window_s 0.24, lag_s 0.12
     max_gap_s: 0.1            # occlusions / frame gaps up to this are bridged; longer -> valid=false [s]
     restart_jump_s: 1.0       # a stamp this far off the stream clock is dropped; 5 in a row behind restart [s]
     sex: "M"                  # de Leva table; overridden by the profile's when `profile` is set

@@ -81,13 +81,14 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "restart_jump_s": (1.0, "a stamp this far from the stream clock is dropped; 5 in a row behind it restart the stream [s]", 0.0, 1e6),
     "segmentation.match_signal": ("auto", "T_hat template matching on: auto (v_x; QS v_y) | acc_x | vel_x | vel_y",
                                   None, None),
-    "online_calibration": (False, "judge with the profile's online calibration (per-set basin dilation from the "
-                           "calibration replay) when it has one", None, None),
+    "online_calibration": (True, "judge with the profile's online calibration (per-set basin dilation from the "
+                           "calibration replay, fit --online) when it has one; else the plain basins (said in the "
+                           "load message)", None, None),
     "dilation_scale": (1.0, "share a of the online dilation used (set k dilated by 1 + a (d_k - 1)) until a "
                        "pull is seen in the rise", 0.0, 10.0),
-    "dilation_scale_after_pull": (1.0, "share of the online dilation used once a pull was seen in the rise",
+    "dilation_scale_after_pull": (0.0, "share of the online dilation used once a pull was seen in the rise",
                                   0.0, 10.0),
-    "origin_from_toe": (False, "basin origin x = the trial's own seated toe marker (else the profile's)", None, None),
+    "origin_from_toe": (True, "basin origin x = the trial's own seated toe marker (else the profile's)", None, None),
     "segmentation.lag": (0.12, "the segmentation runs on a copy of the CoM stream smoothed to this total lag "
                          "(the judged state keeps the estimator's) [s]", 0.0, 1.0),
     "segmentation.align_at_peak": (_S.align_at_peak, "re-align the candidates at the matched signal's peak once "
@@ -111,7 +112,8 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
                                         "onset run [m/s]", 0.0, 1.0),
     "risk.caution_margin": (_R.caution_margin, "CAUTION when the basin margin 1-beta is below this", 0.0, 1.0),
     "risk.hysteresis": (_R.hysteresis, "a milder level needs the margin to clear its threshold by this", 0.0, 1.0),
-    "risk.enter_s": (_R.enter_s, "a more severe level is taken once asked for this long [s]", 0.0, 10.0),
+    "risk.enter_s": (0.03, "a more severe level is taken once asked for this long [s] (issue 18: 30 ms "
+                     "outside before DANGER; the core's RiskParams keep 6.25 ms)", 0.0, 10.0),
     "risk.exit_s": (_R.exit_s, "a milder level is taken once clear this long [s]", 0.0, 60.0),
     "risk.map_caution": (_R.map_caution, "an unstable Pai-Patton map state raises CAUTION", None, None),
     "trial_start_topic": (relative(Topic.PERTURBATION_CUE), "TrialEvent topic whose TRIAL_STARTs name the trials (the lab's "
@@ -128,9 +130,10 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
 
 COM_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "rate_hz": (480.0, "nominal marker frame rate [Hz]", 1.0, 5000.0),
-    "window_s": (0.24, "window of the causal local polynomial (Savitzky-Golay) fit [s]", 0.005, 2.0),
-    "lag_s": (0.12, "evaluation lag of the causal fit: the stated lag of ComState.filter_lag [s]", 0.0, 1.0),
-    "order": (2, "degree of the causal local polynomial fit (2: the quadratic of before issue 18)", 2, 6),
+    "window_s": (0.25, "window of the causal local polynomial (Savitzky-Golay) fit [s]", 0.005, 2.0),
+    "lag_s": (0.03, "evaluation lag of the causal fit: the stated lag of ComState.filter_lag [s]", 0.0, 1.0),
+    "order": (4, "degree of the causal local polynomial fit (4 / 0.25 s / 0.03 s: the low-lag estimator of issue "
+                 "18; 2 / 0.24 s / 0.12 s: the centred quadratic of before)", 2, 6),
     "max_gap_s": (0.1, "longest occlusion or frame gap that is bridged [s]", 0.0, 5.0),
     "restart_jump_s": (1.0, "a stamp this far from the stream clock is dropped; 5 in a row behind it restart the filter [s]", 0.0, 1e6),
     "sex": ("M", "de Leva table of the subject: M | F (the profile's, when a profile is given)", None, None),

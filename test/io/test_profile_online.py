@@ -98,3 +98,16 @@ def test_dilation_share_before_and_after_a_pull() -> None:
             assert g1 == pytest.approx(g0, rel=1e-12)
             after += 1
     assert before > 20 and after > 20
+
+
+def test_the_load_message_says_which_basins_judge() -> None:
+    """A lab reads in the node's log and /diagnostics whether its profile's online calibration is
+    used; a profile without one still loads and is judged with the plain basins, said so."""
+    n = make_profile().strategies["N"].basins["inputbounds"].n_sets
+    on = MonitorConfig(online_calibration=True)
+    msg = BalanceMonitor(make_profile(), "N", on).load_profile(make_profile(), "N")
+    assert "undilated" in msg and "fit --online" in msg
+    msg = BalanceMonitor(make_profile(), "N", on).load_profile(_with_dilation(np.linspace(1.0, 2.0, n)), "N")
+    assert "dilated by the profile's online calibration" in msg and "undilated" not in msg
+    msg = BalanceMonitor(make_profile(), "N", MonitorConfig()).load_profile(_with_dilation(np.ones(n)), "N")
+    assert "online_calibration is off" in msg

@@ -50,7 +50,7 @@ from sts_monitor.core.basin.stability_basin import DEFAULT_LIVE_ORDER, LiveBasin
 from sts_monitor.core.live.input_guard import GuardParams, InputGuard
 from sts_monitor.core.live.pulse_reach import PulseReach, PulseTracker, StepMaps
 from sts_monitor.core.live.risk import RiskAssessor, RiskOutput, RiskParams, exit_direction, failure_mode, lead_time
-from sts_monitor.core.profile import SubjectProfile
+from sts_monitor.core.profile import OnlineCalibration, SubjectProfile
 from sts_monitor.core.live.segmentation_stream import SegmentationStream
 from sts_monitor.core.segmentation.online import Event, OnlineSegmenter, SegmentationTemplate, SegmenterParams
 from sts_monitor.core.vocabulary import EventKind, Failure, Phase, RiskLevel, Vec2
@@ -225,7 +225,23 @@ class BalanceMonitor:
         self.risk.reset()
         self._reset_trial_outputs()
         return (f"subject {profile.subject}, strategy {strategy}, controller {self.config.controller}, "
-                f"{basin.n_sets} basin sets, maps {sorted(self._maps) or 'none'}")
+                f"{basin.n_sets} basin sets, maps {sorted(self._maps) or 'none'}; "
+                f"{self._judging_basins(oc, basin.n_sets, use)}")
+
+    def _judging_basins(self, oc: OnlineCalibration | None, n_sets: int, used: bool) -> str:
+        """Which basins the judgement uses, in words, for the node's log and /diagnostics: the online
+        calibration's dilated ones, or the plain (undilated) ones and why."""
+        if used:
+            return "judging with the basins dilated by the profile's online calibration (fit --online)"
+        if not self.config.online_calibration:
+            return "judging with undilated basins (online_calibration is off)"
+        if oc is None:
+            return ("judging with undilated basins: the profile has no online calibration for this strategy "
+                    "(fit it with `sts-monitor fit --online`)")
+        if oc.controller != self.config.controller:
+            return (f"judging with undilated basins: the profile's online calibration is for controller "
+                    f"{oc.controller}, not {self.config.controller}")
+        return f"judging with undilated basins: the profile's online calibration is unusable ({'; '.join(oc.problems(n_sets))})"
 
     def set_pulse_models(self, controllers: Mapping[str, InputBoundsController]) -> None:
         """The subject's Input Bounds controllers per strategy (Definition 2.2), which the pulse

@@ -40,8 +40,12 @@ def test_order_and_window_are_validated() -> None:
 LOW_LAG = {"order": 4, "window_s": 0.25, "lag_s": 0.03}
 
 
-def test_default_estimator_is_the_centred_quadratic() -> None:
+def test_default_estimator_is_the_low_lag_one_and_the_quadratic_stays_an_option() -> None:
+    # issue 18: the default became the low-lag estimator (order 4, 0.25 s, 30 ms back); it was the
+    # centred quadratic (order 2, 0.24 s, 0.12 s back), which a lab still gets with those values
     est = com_estimator(defaults(COM_PARAMS))
+    assert est.order == 4 and est.lag == pytest.approx(14 / 480) and est.window == round(0.25 * 480)
+    est = com_estimator(dict(defaults(COM_PARAMS), order=2, window_s=0.24, lag_s=0.12))
     assert est.order == 2 and est.lag == pytest.approx(58 / 480) and est.window == round(0.24 * 480)
 
 
