@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from sts_monitor.apps.demo import default_bag, default_profile, run_demo
     from sts_monitor.apps.node_processes import ros_env
     from sts_monitor.core.evaluation.session_scores import headline
-    from sts_monitor.core.evaluation.summary_text import describe
+    from sts_monitor.core.evaluation.summary_text import caught_failures, describe
     from sts_monitor.io.replay import timeline
 
     bag = Path(args.bag) if args.bag else default_bag()
@@ -74,10 +74,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nlive over DDS vs replay: {same} — " + ", ".join(
         f"{t}: {v['live']} live / {v['replay']} replay" for t, v in par.items() if isinstance(v, dict)))
     print("\nhow the monitor did against the session's ground truth (online, causal; the shipped demo profile was "
-          "calibrated on seed 4's session of the same subject, which shares some trial draws with this bag, so these "
-          "figures are not held out — bench/online_detection.py measures on a held-out session):")
+          "calibrated on another session of the same simulated subject (config/demo_profile/README.md) and nothing "
+          "was tuned on this bag, but 12 trials are no test: docs/exoskeleton_contract.md §9 gives the held-out "
+          "figures):")
     for line in describe(demo.scores):
         print("  " + line)
+    print("\nin short: " + caught_failures(demo.scores))
     print(f"\ndemo: outputs and accuracy.json in {out_dir}")
     summary: dict[str, Any] = {"parity": par, **{k: headline(g) for k, g in demo.scores.items()}}
     print(json.dumps(summary, default=str))

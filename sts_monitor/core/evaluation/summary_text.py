@@ -7,7 +7,9 @@ said so in words instead of printing ``nan`` or ``None``.
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping, Sequence
+
+import numpy as np
 
 from sts_monitor.core.evaluation.detection import DetectionSummary, TrialDetection
 from sts_monitor.core.evaluation.session_scores import OVERALL, GroupScores
@@ -38,6 +40,30 @@ def _catches(d: DetectionSummary) -> str:
         text += f", the mode (step or sit) right for {d.mode_correct} of {d.caught}"
         if d.lead_median_s is not None:
             text += f"; warning {_ms(d.lead_median_s)} ahead (median), {_ms(d.lead_p10_s)} at the 10th percentile"
+    return text
+
+
+def _after_pull_s(r: TrialDetection) -> float | None:
+    """Seconds from the start of the trial's pull to the DANGER that caught its failure (negative:
+    raised before the pull); None without a catch or a pull."""
+    t = r.trial
+    if not r.caught or t.failure_ns is None or t.perturbation_ns is None:
+        return None
+    return (t.failure_ns - t.perturbation_ns) * 1e-9 - r.lead_s
+
+
+def _pull_catches(trials: Sequence[TrialDetection]) -> str:
+    """How many catches came after the pull that caused the failure, and their lead: every failure of
+    Holmes's protocol follows a pull, so a DANGER raised before the pull is not a prediction of it."""
+    pulled = [r for r in trials if r.caught and _after_pull_s(r) is not None]
+    if not pulled:
+        return ""
+    after = [r for r in pulled if (_after_pull_s(r) or 0.0) >= 0.0]
+    text = f"{len(after)} of these {len(pulled)} pulled catches were raised after the pull had started"
+    if after:
+        lead = float(np.median([r.lead_s for r in after]))
+        since = float(np.median([_after_pull_s(r) or 0.0 for r in after]))
+        text += (f" ({_ms(since)} after the pull started and {_ms(lead)} before the failure, median)")
     return text
 
 
@@ -75,7 +101,14 @@ def trial_line(r: TrialDetection) -> str:
     if t.failed:
         if r.caught:
             mode = f"predicted {r.predicted_mode}" if r.predicted_mode else "no mode given"
-            return f"{head}: DANGER {r.lead_s:.2f} s before the {t.outcome} ({mode})"
+            text = f"{head}: DANGER {r.lead_s:.2f} s before the {t.outcome} ({mode})"
+            since = _after_pull_s(r)
+            if since is not None:
+                pull_to_fail = r.lead_s + since
+                text += (f", raised {since:.2f} s after the pull started" if since >= 0 else
+                         f", raised {-since:.2f} s before the pull started (not a prediction of the pull)")
+                text += f"; the {t.outcome} came {pull_to_fail:.2f} s after the pull"
+            return text
         return f"{head}: missed — no DANGER in force before the {t.outcome}"
     if r.false_alarms:
         return f"{head}: {_plural(r.false_alarms, 'false DANGER')} (first {r.first_alarm_s:.2f} s into the trial)"
@@ -91,6 +124,9 @@ def describe(scores: Mapping[str, GroupScores], per_trial: bool = True) -> list[
         lines.append(f"{name}: {_plural(g.n_trials, 'trial')} ({_plural(d.n_success, 'success')}, "
                      f"{_plural(d.n_step, 'step')}, {_plural(d.n_sit, 'sit')}); the monitor saw {d.judged} of them rise")
         lines.append(f"  {_catches(d)}")
+        pulled = _pull_catches(g.trials)
+        if pulled:
+            lines.append(f"  {pulled}")
         lines.append(f"  {_false(d, 'DANGER')}; {_false(g.caution, 'CAUTION or worse')}")
         if d.carried:
             lines.append(f"  {_plural(d.carried, 'trial')} began with an alarm still in force from before")
@@ -106,3 +142,24 @@ def describe(scores: Mapping[str, GroupScores], per_trial: bool = True) -> list[
         if per_trial and key != OVERALL:
             lines.extend(f"    {trial_line(r)}" for r in g.trials)
     return lines
+
+
+def caught_failures(scores: Mapping[str, GroupScores]) -> str:
+    """One sentence naming each failure of the run: caught (lead before the failure, time after the
+    pull, mode) or missed."""
+    trials = [r for key, g in scores.items() if key != OVERALL for r in g.trials if r.trial.failed]
+    if not trials:
+        return "no trial of this run failed, so there was no failure to catch"
+    parts = []
+    for r in trials:
+        t = r.trial
+        if not r.caught:
+            parts.append(f"{t.trial_id} ({t.outcome}) missed")
+            continue
+        since = _after_pull_s(r)
+        when = "" if since is None else (f", {since:.2f} s after the pull started" if since >= 0 else
+                                         f", {-since:.2f} s before the pull started")
+        mode = "right mode" if r.predicted_mode == t.outcome else f"predicted {r.predicted_mode or 'no mode'}"
+        parts.append(f"{t.trial_id} ({t.outcome}) caught {r.lead_s:.2f} s before it happened{when} ({mode})")
+    n = sum(r.caught for r in trials)
+    return f"{n} of {_plural(len(trials), 'failure')} caught before it happened: " + "; ".join(parts)
