@@ -385,7 +385,7 @@ def main() -> None:
     ap.add_argument("--bag", type=Path, default=REPO / "bags" / "demo_session")
     a = ap.parse_args()
     stream = load_stream(a.bag)
-    nb = a.loops if a.baseline_loops is None else a.baseline_loops
+    nb = max(1, a.loops) if a.baseline_loops is None else max(1, a.baseline_loops)  # a baseline is always run
     bstream = stream[:a.baseline_messages] if a.baseline_messages > 0 else stream
     base = run(bstream, nb, 0.0, a.seed, a.diagnostics_period, "baseline")
     soak = run(stream, a.loops, a.garbage, a.seed, a.diagnostics_period, "soak", a.minutes, a.min_bad)
@@ -406,7 +406,7 @@ def main() -> None:
           f"the first loop {soak['rss_kb']['growth_after_first_loop']} kB")
     print(json.dumps({"loops": a.loops, "baseline_loops": nb, "baseline_messages": len(bstream), "garbage_per_message": a.garbage, "seed": a.seed,
                       "minutes": a.minutes, "min_bad": a.min_bad, "load_average": round(load, 2),
-                      "throughput_ratio": round(soak["good_per_s"] / (0.5 * (base["good_per_s"] + base2["good_per_s"])), 3),
+                      "throughput_ratio": round(soak["good_per_s"] / max(1e-9, 0.5 * (base["good_per_s"] + base2["good_per_s"])), 3),
                       "baseline": base, "soak": soak, "baseline_again": base2}))
 
 
