@@ -13,6 +13,9 @@ degree, convergence, duration; or the error) with its CPU time, and stored under
 provider's file format and key, so ``sts-monitor simulate --seed SEED --cache-dir DIR`` reuses the
 drawn subject's motions.
 
+``--median-pace`` optimises every subject at the cohort's median pace: what the pace fallback runs
+after the subject's own pace failed, without the failing starts first; ``--subjects S01,...`` keeps some.
+
 Run:  OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/synth_feasibility.py [--seed 2026] [--cohort all]
       [--reference-dir ../shared/reference/sts_sb] [--cache-dir DIR]
 The last line is one JSON object.
@@ -26,6 +29,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -81,10 +85,19 @@ def main() -> None:
     ap.add_argument("--cache-dir", type=Path, default=None)
     ap.add_argument("--max-degree", type=int, default=so.MAX_DEGREE)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--median-pace", action="store_true",
+                    help="every subject at the cohort's median pace (what the pace fallback optimises; "
+                         "skips the at-pace starts that fail first)")
+    ap.add_argument("--subjects", default="", help="comma list of subject ids to keep (default all)")
     a = ap.parse_args()
     strategies = [s for s in a.strategies.split(",") if s]
     jobs = {}
+    keep = {x for x in a.subjects.split(",") if x}
     for group, s in cohort(a.seed, a.cohort, a.reference_dir):
+        if keep and s.subject not in keep:
+            continue
+        if a.median_pace:
+            s = replace(s, pace=(1.0, 1.0, 1.0))
         for st in strategies:
             jobs[(group, s.subject, st)] = (s, npv.OptimisationJob(s, st, a.max_degree))
     t0 = time.perf_counter()
