@@ -17,10 +17,12 @@ Levers, judged by the real :class:`~sts_monitor.core.live.risk.RiskAssessor` on 
   which is exactly what is re-judged here (test/io/test_profile_online.py);
 * *time outside*: ``risk.enter_s``, how long the margin must stay below zero before DANGER.
 
-Baseline in the same run: the plain basins (``a = 0``) at today's ``enter_s`` (6.25 ms); the
-monitor's own DANGER alerts on the test session are counted too, as the check of the re-judging.
-Scores against the test bag's ground truth: failures caught (first DANGER before the step or sit
-onset), of them caught after the pull started (a DANGER before the pull cannot be predicting what
+Baseline in the same run: the plain basins (``a = 0``) at config/balance_monitor.yaml's ``enter_s``
+(30 ms since issue 18 made this configuration the default; 6.25 ms before); the monitor's own DANGER
+alerts (plain basins) on the test session are counted too, as the check of the re-judging.
+Scores against the test bag's ground truth: failures caught (the *first* DANGER onset before the
+step or sit onset, even one withdrawn before it: ``replay --evaluate`` and ``make demo`` count
+only a DANGER still in force at the onset, and time the lead from that DANGER), of them caught after the pull started (a DANGER before the pull cannot be predicting what
 the pull does), mode right, false DANGER per successful trial, lead time median and p10 (all
 catches, and after the pull only). Nothing of the test session sets a factor.
 
