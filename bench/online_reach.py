@@ -418,7 +418,17 @@ SETTINGS = [Setting("recommended (dilation 1/0, 30 ms)"),
      for g in SCALES for thr in (-1.0, -0.5, 0.0)] + \
     [Setting(f"T-hat range {r}", t_range=r) for r in ("0.05", "0.1", "p90")] + \
     [Setting(f"recommended, mode {m}", mode=m) for m in ("height", "pull", "kinematic")] + \
-    [Setting(f"reach -0.5 band x2, mode {m}", reach=-0.5, scale=2.0, mode=m) for m in ("height", "pull", "kinematic")]
+    [Setting(f"reach -0.5 band x2, mode {m}", reach=-0.5, scale=2.0, mode=m) for m in ("height", "pull", "kinematic")] + \
+    [Setting("reach +0.0 band x1, T-hat range p90", reach=0.0, t_range="p90"),
+     Setting("reach +0.0 band x1, dilated after pull, T-hat range p90", post=1.0, reach=0.0, t_range="p90"),
+     Setting("reach +0.0 band x1 + command, dilated after pull", post=1.0, reach=0.0, command=True),
+     Setting("reach +0.0 band x1, dilated after pull, mode height", post=1.0, reach=0.0, mode="height"),
+     Setting("reach +0.0 band x1, dilated after pull, T-hat p90, mode height", post=1.0, reach=0.0, t_range="p90",
+             mode="height"),
+     Setting("T-hat range p90, mode height", t_range="p90", mode="height"),
+     Setting("reach +0.25 band x1, dilated after pull", post=1.0, reach=0.25),
+     Setting("T-hat range 0.2", t_range="0.2"),
+     Setting("reach +0.0 band x1, dilated after pull, T-hat range 0.2", post=1.0, reach=0.0, t_range="0.2")]
 
 
 def main() -> int:
@@ -493,8 +503,12 @@ def main() -> int:
           f"({cost_us.size} samples; load {os.getloadavg()[0]:.1f})")
     out = a.out or a.cache / f"reach_{a.test.name}"
     out.mkdir(parents=True, exist_ok=True)
+    from sts_monitor.plots.online_levers import plot_judgement_levers
+
+    fig = plot_judgement_levers(points, out / "online_reach_trade_off.png",
+                                f"judgement levers, test {a.test.name} (profiles and thresholds from {a.cal.name})")
     result = {"calibration": str(a.cal), "test": str(a.test), "t_hat_error": {"calibration": err_cal, "test": err_test},
-              "mode_heights": heights, "reach_cost_us_p99": p99, "points": points}
+              "mode_heights": heights, "reach_cost_us_p99": p99, "figure": str(fig), "points": points}
     (out / "online_reach.json").write_text(json.dumps(result, indent=1, default=str))
     print(json.dumps(result, default=str))
     return 0

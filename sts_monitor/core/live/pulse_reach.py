@@ -295,7 +295,9 @@ class PulseReach:
         if start_ns + t_now * T * 1e9 >= end_ns:
             return _NONE
         k = min(int(round(t_now * S)), S - 1)
-        key = (int(start_ns), int(round(T * 1e9)), int(end_ns))
+        # start_ns is recomputed per sample from %STS and T (float rounding): the plan is kept while the
+        # rise's start, T and the pulse's end agree to 1 us
+        key = (int(round(start_ns * 1e-3)), int(round(T * 1e6)), int(round(end_ns * 1e-3)))
         plan = self._plan
         if plan is None or plan.key != key or k < plan.k0:
             plan = self._plan = self._make_plan(start_ns, T, end_ns, k, key)
