@@ -89,6 +89,8 @@ BALANCE_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "dilation_scale_after_pull": (0.0, "share of the online dilation used once a pull was seen in the rise",
                                   0.0, 10.0),
     "origin_from_toe": (True, "basin origin x = the trial's own seated toe marker (else the profile's)", None, None),
+    "t_hat_range": (0.0, "judge with the least gauge over T_hat (1 - r), T_hat, T_hat (1 + r); 0 = one point "
+                    "(bench/online_reach.py)", 0.0, 0.5),
     "segmentation.lag": (0.12, "the segmentation runs on a copy of the CoM stream smoothed to this total lag "
                          "(the judged state keeps the estimator's) [s]", 0.0, 1.0),
     "segmentation.align_at_peak": (_S.align_at_peak, "re-align the candidates at the matched signal's peak once "
@@ -224,6 +226,7 @@ def monitor_config(p: dict[str, Any]) -> MonitorConfig:
         match_signal=str(p["segmentation.match_signal"]), segmentation_lag_s=float(p["segmentation.lag"]),
         online_calibration=bool(p["online_calibration"]), origin_from_toe=bool(p["origin_from_toe"]),
         dilation_scale=float(p["dilation_scale"]), dilation_scale_after_pull=float(p["dilation_scale_after_pull"]),
+        t_hat_range=float(p["t_hat_range"]),
         segmenter=SegmenterParams(min_prefix_s=float(p["segmentation.min_prefix_s"]),
                                   onset_s=float(p["segmentation.onset_s"]),
                                   align_at_peak=bool(p["segmentation.align_at_peak"]),

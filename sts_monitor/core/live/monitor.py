@@ -47,6 +47,7 @@ from sts_monitor.core.balance_map.query import BalanceMap
 from sts_monitor.core.basin.controllers import InputBoundsController
 from sts_monitor.core.basin.errors import BasinError
 from sts_monitor.core.basin.stability_basin import DEFAULT_LIVE_ORDER, LiveBasin
+from sts_monitor.core.live.duration_range import least_gauge_over_durations
 from sts_monitor.core.live.input_guard import GuardParams, InputGuard
 from sts_monitor.core.live.pulse_reach import PulseReach, PulseTracker, StepMaps
 from sts_monitor.core.live.risk import RiskAssessor, RiskOutput, RiskParams, exit_direction, failure_mode, lead_time
@@ -84,6 +85,7 @@ class MonitorConfig:
     pulse_reach: bool = False         # judge a seen pull's reachable set at its end (core/live/pulse_reach.py)
     pulse_reach_margin: float = 0.0   # ... DANGER when its reach margin stays below this
     pulse_reach_input_scale: float = 1.0  # ... with the Input Bounds band widened by this about its centre
+    t_hat_range: float = 0.0          # judge with the least gauge over T_hat (1 -+ r) (core/live/duration_range.py); 0 off
     origin_from_toe: bool = False     # basin origin x = the trial's own seated toe marker (Holmes 2020 §2.2.1)
     origin_tau_s: float = 0.25        # ... averaged over this time constant while seated [s]
     match_signal: str = "auto"        # T-hat template matching on: auto (a_x; QS v_y) | acc_x | vel_x | vel_y
@@ -589,6 +591,8 @@ class BalanceMonitor:
         if st.phase is Phase.RISING and math.isfinite(pct) and pct >= 0:
             k = self._basin.step_at(pct)
             beta = self._basin.gauge_at_step(k, x)
+            if c.t_hat_range > 0.0:  # outside only if outside for every plausible T_hat
+                beta = min(beta, least_gauge_over_durations(self._basin, pct * T, T, r_b, v, c.t_hat_range))
             if self._dilation is not None:
                 # set k dilated about its centre by 1 + a (d_k - 1) (core.calibration.online_dilation): its
                 # gauge is beta / that; a = dilation_scale, or dilation_scale_after_pull once a pull was seen
