@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sts_monitor.errors import StsMonitorError
+from sts_monitor.core.basin.target_set import BoxOrientation
 from sts_monitor.core.vocabulary import CONTROLLERS
 
 FloatArray = NDArray[np.float64]
@@ -476,7 +477,8 @@ def _check(basin: Any, tr: EvalTrial, name: str, dilations: tuple[float, ...],
 def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str, ...] = CONTROLLERS,
                    dilations: tuple[float, ...] = DILATIONS, max_order: float = 200.0,
                    lqr_starts: int = 3, gauge_method: str = "fast", ib_slope: str = "paper",
-                   prior_slope: FloatArray | None = None) -> GroupEvaluation:
+                   prior_slope: FloatArray | None = None,
+                   target_orientation: BoxOrientation = "principal") -> GroupEvaluation:
     """Leave-one-out evaluation of one subject and strategy (§2.5.3).
 
     Input Bounds is evaluated without dilation only (as in Table 5); the other types at every
@@ -484,7 +486,8 @@ def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str,
     reference path: one LP per checked step). ``ib_slope``/``prior_slope``: how the Input Bounds
     slope is estimated (:class:`~sts_monitor.core.calibration.pipeline.FitSettings`); with the
     prior slope a group of 5 successes is evaluated with folds of 4 training trials (the other
-    models that cannot be fitted from 4 are named in ``skipped``).
+    models that cannot be fitted from 4 are named in ``skipped``). ``target_orientation``: the axes of
+    X_T's box (the paper's principal axes, or the least-volume frame), formed once from all successes.
     """
     from sts_monitor.core.calibration.pipeline import CalibrationError, FitSettings, fit_basins
 
@@ -497,7 +500,7 @@ def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str,
     fails = [t for t in trials if not t.success]
     where = f"subject {ge.subject} strategy {ge.strategy}"
     settings = FitSettings(max_order=max_order, lqr_starts=lqr_starts, controllers=basin_types, ib_slope=ib_slope,
-                           prior_slope=prior_slope)
+                           prior_slope=prior_slope, target_orientation=target_orientation)
     try:
         full = fit_basins([_to_prepared(t) for t in succ], mass, settings)
     except (CalibrationError, StsMonitorError) as exc:
@@ -542,10 +545,11 @@ def evaluate_group(trials: list[EvalTrial], mass: float, basin_types: tuple[str,
 
 
 def _evaluate_task(args: tuple[list[EvalTrial], float, tuple[str, ...], tuple[float, ...], float, int, str,
-                               FloatArray | None]) -> GroupEvaluation:
-    trials, mass, types, dils, max_order, lqr_starts, ib_slope, prior = args
+                               FloatArray | None, BoxOrientation]) -> GroupEvaluation:
+    trials, mass, types, dils, max_order, lqr_starts, ib_slope, prior, orientation = args
     try:
-        return evaluate_group(trials, mass, types, dils, max_order, lqr_starts, ib_slope=ib_slope, prior_slope=prior)
+        return evaluate_group(trials, mass, types, dils, max_order, lqr_starts, ib_slope=ib_slope, prior_slope=prior,
+                              target_orientation=orientation)
     except Exception as exc:  # one group must not stop the others; report it
         ge = GroupEvaluation(trials[0].subject if trials else "?", trials[0].strategy if trials else "?")
         ge.skipped.append(f"subject {ge.subject} strategy {ge.strategy}: evaluation failed: "
@@ -556,7 +560,8 @@ def _evaluate_task(args: tuple[list[EvalTrial], float, tuple[str, ...], tuple[fl
 def evaluate_all(groups: list[tuple[list[EvalTrial], float]], workers: int = 2, progress: bool = True,
                  basin_types: tuple[str, ...] = CONTROLLERS, dilations: tuple[float, ...] = DILATIONS,
                  max_order: float = 200.0, lqr_starts: int = 3, ib_slope: str = "paper",
-                 prior_slopes: dict[tuple[str, str], FloatArray] | None = None) -> list[GroupEvaluation]:
+                 prior_slopes: dict[tuple[str, str], FloatArray] | None = None,
+                 target_orientation: BoxOrientation = "principal") -> list[GroupEvaluation]:
     """Evaluate every ``(trials, mass)`` group in ``workers`` processes, progress on stderr.
 
     ``prior_slopes`` maps ``(subject, strategy)`` to the Input Bounds slope used with
@@ -567,7 +572,8 @@ def evaluate_all(groups: list[tuple[list[EvalTrial], float]], workers: int = 2, 
             return None
         return prior_slopes.get((tr[0].subject, tr[0].strategy))
 
-    tasks = [(tr, m, basin_types, dilations, max_order, lqr_starts, ib_slope, prior(tr)) for tr, m in groups]
+    tasks = [(tr, m, basin_types, dilations, max_order, lqr_starts, ib_slope, prior(tr), target_orientation)
+             for tr, m in groups]
     out: list[GroupEvaluation] = []
     t0 = time.perf_counter()
     n_trials = sum(len(t[0]) for t in tasks)
