@@ -73,8 +73,9 @@ def main() -> None:
 
     t = 1000 * NS
 
-    def feed(n: int) -> list[int]:
-        """n seated samples; the risk levels of the BalanceStates that came back for them."""
+    def feed(n: int, judged: bool = True) -> list[int]:
+        """n seated samples; the risk levels of the BalanceStates that came back for them (``judged``:
+        wait for the answer to the last one; else only as long as a judging node would need)."""
         nonlocal t
         first = t + DT
         for _ in range(n):
@@ -86,7 +87,11 @@ def main() -> None:
             c.valid, c.filter_lag = True, 0.03
             pub.publish(c)
             spin(0.002)
-        spin(1.5)  # the last of them through the node
+        end = time.monotonic() + (20 if judged else 0)  # the last of them through a judging node
+        while time.monotonic() < end and not any(s.header.stamp.sec * NS + s.header.stamp.nanosec == t
+                                                 for s in states[-20:]):
+            spin(0.05)
+        spin(1.0 if judged else 2.5)
         return [int(s.risk_level) for s in states if first <= s.header.stamp.sec * NS + s.header.stamp.nanosec <= t]
 
     deadline = time.monotonic() + 60
@@ -97,11 +102,13 @@ def main() -> None:
     out: dict = {"start": state()}
     spin(1.0)
     out["diag_unconfigured"] = diags[-1] if diags else None
-    out["unconfigured"] = feed(60)  # nothing subscribes yet: nothing judged
+    out["unconfigured"] = feed(60, judged=False)  # nothing subscribes yet: nothing judged
     out["configure"] = transition(Transition.TRANSITION_CONFIGURE)
     out["after_configure"] = state()
-    out["inactive"] = feed(60)
-    spin(0.6)
+    out["inactive"] = feed(60, judged=False)
+    end = time.monotonic() + 20  # a status that has counted them (the node may lag on a loaded machine)
+    while time.monotonic() < end and not (diags and int(diags[-1].get("ignored_inactive", 0)) >= 60):
+        spin(0.05)
     out["diag_inactive"] = diags[-1] if diags else None
     out["activate"] = transition(Transition.TRANSITION_ACTIVATE)
     out["after_activate"] = state()
@@ -116,7 +123,7 @@ def main() -> None:
     out["after_deactivate"] = state()
     spin(0.5)
     out["alerts_on_deactivate"] = [{"level": int(a.level), "reason": a.reason} for a in alerts[n_alerts:]]
-    out["deactivated"] = feed(60)
+    out["deactivated"] = feed(60, judged=False)
     spin(0.6)
     out["diag_deactivated"] = diags[-1] if diags else None
     out["reactivate"] = transition(Transition.TRANSITION_ACTIVATE)
