@@ -109,26 +109,48 @@ def optimise_job(job: OptimisationJob) -> PathsDict:
     return paths_to_dict(res.paths)
 
 
+#: Last resort of :func:`_nominal_with_pace_fallback`: the median pace on a quadrature grid this fine
+#: (twice the optimiser's 121 points), from one start of this duration [s].
+FALLBACK_GRID = 241
+FALLBACK_START = 2.0
+
+
 def _nominal_with_pace_fallback(job: OptimisationJob, template: tuple[tlm.ThreeLinkBody, mot.MotionPaths] | None,
                                 weights: so.CostWeights) -> so.OptimalMotion:
-    """The nominal motion at the subject's pace; if none is feasible, at the cohort's median pace.
+    """The nominal motion at the subject's pace; if none is feasible, at the cohort's median pace; if
+    still none, at the median pace on a grid twice as fine.
 
     A brisk pace shrinks the speed constant steeply (``pace ** (1 / 0.26)``): seed 2026's S01 (pace
     0.86 for N, T_c 0.057 s) found no feasible N or MT motion from any of the three starts (every one
     ~1.1 s and outside eqs. 8-11 or the strength on the 1 ms grid), so its strategy would be skipped.
-    Falling back to the median pace keeps the subject in the session; ``meta["pace_fallback"]`` says so.
+    At the median pace its N motion is feasible (1.28 s) but its MT motion is not (all three starts
+    1.11-1.20 s, infeasible on the 1 ms grid: transients between the 121 quadrature points that the
+    polish does not remove); on :data:`FALLBACK_GRID` points from a 2 s start it is (1.20 s,
+    converged at degree 11; bench/synth_feasibility.py, 17 Dec 2026). ``meta["pace_fallback"]`` and
+    ``meta["fine_grid"]`` say which fallback gave the motion.
     """
     subject = job.subject
+    median = so.strategy_weights(job.strategy)
     try:
         return so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
                                    max_degree=job.max_degree, weights=weights)
+    except so.OptimizationError as exc:
+        first = exc
+    if median != weights:
+        try:
+            res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
+                                      max_degree=job.max_degree, weights=median)
+            res.paths.meta["pace_fallback"] = True
+            return res
+        except so.OptimizationError as exc:
+            first = exc
+    try:
+        res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
+                                  max_degree=job.max_degree, weights=median, n_grid=FALLBACK_GRID,
+                                  starts=(FALLBACK_START,))
     except so.OptimizationError:
-        median = so.strategy_weights(job.strategy)
-        if median == weights:
-            raise
-    res = so.optimize_nominal(body_of(subject), subject.seat_height, job.strategy, template=template,
-                              max_degree=job.max_degree, weights=median)
-    res.paths.meta["pace_fallback"] = True
+        raise first from None
+    res.paths.meta.update(pace_fallback=median != weights, fine_grid=True)
     return res
 
 

@@ -116,7 +116,7 @@ def test_a_pace_without_feasible_motion_falls_back_to_the_median_pace(monkeypatc
 
     def optimise(body, seat, strategy, template=None, weights=None, **kw):
         seen.append(weights)
-        if weights != median or not feasible_at_median[0]:
+        if weights != median or not feasible_at_median[0] or kw.get("n_grid"):
             raise npv.so.OptimizationError("no feasible start")
         paths = mot.initial_paths(body, seat, duration=1.6)
         return npv.so.OptimalMotion(body, strategy, paths)
@@ -129,6 +129,28 @@ def test_a_pace_without_feasible_motion_falls_back_to_the_median_pace(monkeypatc
     assert seen[0] == npv.so.strategy_weights("N", 0.86) and seen[1] == median
     seen.clear()
     feasible_at_median[0] = False
-    with pytest.raises(npv.NominalMotionError, match="no feasible start"):  # at the median pace: no second try
+    with pytest.raises(npv.NominalMotionError, match="no feasible start"):  # at the median pace: the fine grid only
         npv.optimise_job(npv.OptimisationJob(replace(s, pace=(1.0, 1.0, 1.0)), "N", 7))
-    assert seen == [median]
+    assert seen == [median, median]
+
+
+def test_the_last_fallback_is_the_median_pace_on_a_finer_grid(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Seed 2026's S01 has no feasible MT motion at its pace nor at the median pace on the 121-point
+    grid; on 241 points from a 2 s start it has (1.20 s). The provider tries that last and says so."""
+    from dataclasses import replace
+
+    median = npv.so.strategy_weights("MT")
+    seen = []
+
+    def optimise(body, seat, strategy, template=None, weights=None, **kw):
+        seen.append((weights, kw.get("n_grid"), kw.get("starts")))
+        if kw.get("n_grid") != npv.FALLBACK_GRID:
+            raise npv.so.OptimizationError("no feasible start")
+        return npv.so.OptimalMotion(body, strategy, mot.initial_paths(body, seat, duration=1.6))
+
+    monkeypatch.setattr(npv.so, "optimize_nominal", optimise)
+    _, (s,) = _subjects(1)
+    d = npv.optimise_job(npv.OptimisationJob(replace(s, pace=(1.0, 0.93, 1.0)), "MT", 7))
+    assert d["meta"]["pace_fallback"] is True and d["meta"]["fine_grid"] is True
+    assert [w for w, _, _ in seen] == [npv.so.strategy_weights("MT", 0.93), median, median]
+    assert seen[-1][1:] == (npv.FALLBACK_GRID, (npv.FALLBACK_START,))
