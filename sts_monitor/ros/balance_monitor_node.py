@@ -225,11 +225,13 @@ class BalanceMonitorNode(LifecycleNode):
         try:
             prof = load_profile(path)
             msg = self.monitor.load_profile(prof, strategy or None)
+            unprepared = self.monitor.prepare_all()  # a strategy switch mid-session is then a lookup, not a stall
         except StsMonitorError as exc:
             self.monitor.counters["profile_refused"] += 1
             return False, f"profile refused: {exc}"
         self.profile_path = path
-        return True, f"loaded {path}: {msg}"
+        ready = f"; not usable: {'; '.join(unprepared)}" if unprepared else "; every strategy prepared"
+        return True, f"loaded {path}: {msg}{ready}"
 
     def srv_load_profile(self, req: LoadProfile.Request, resp: LoadProfile.Response) -> LoadProfile.Response:
         if self.monitor is None:

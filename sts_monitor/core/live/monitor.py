@@ -274,6 +274,26 @@ class BalanceMonitor:
             raise MonitorError("no profile is loaded")
         return self.load_profile(self.profile, strategy)
 
+    def prepare_all(self) -> list[str]:
+        """Prepare every strategy of the loaded profile now, not at its first :meth:`set_strategy`.
+
+        The per-sample basin form (:meth:`_prepare`) costs seconds per strategy (about 10 s for a
+        200-set demo basin on a loaded 2-core machine); done at the first switch it stalls the live
+        stream for that long in the middle of a session. A node calls this when it loads a profile
+        (lifecycle *configure*). Returns, in words, the strategies that cannot be prepared (they stay
+        refused by :meth:`set_strategy` with the same reason); the judgement is unchanged.
+        """
+        if self.profile is None:
+            raise MonitorError("no profile is loaded")
+        problems = []
+        for strategy in sorted(self.profile.strategies):
+            try:
+                basin, _ = self._prepare(self.profile, strategy)
+                self._reach_for(strategy, basin)
+            except MonitorError as exc:
+                problems.append(f"strategy {strategy}: {exc}")
+        return problems
+
     def prepared(self, strategy: str) -> tuple[LiveBasin, OnlineSegmenter]:
         """The per-sample basin form (without the online dilation, which the judgement applies) and
         the segmenter the loaded profile's ``strategy`` is judged with."""

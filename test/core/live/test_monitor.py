@@ -257,3 +257,34 @@ def test_halfspace_gauge_in_the_monitor_equals_the_lp_on_published_basins() -> N
         lp = Zonotope(c[k], g[k]).gauge_lp(pts)
         assert basin.step_at((k + 0.5) / 200) == k
         assert np.allclose([basin.gauge_at_step(k, p) for p in pts], lp, rtol=1e-6, atol=1e-9)
+
+
+def test_prepare_all_readies_every_strategy_so_a_switch_needs_no_preparation() -> None:
+    # a node prepares every strategy at configure: a switch in the middle of a session must not
+    # rebuild a basin (seconds per strategy for a real profile, a stall of the live stream)
+    n, mt = make_profile(strategy="N"), make_profile(strategy="MT")
+    qs = dataclasses.replace(make_profile(strategy="QS").strategies["QS"], basins={})  # no Input Bounds basin
+    prof = dataclasses.replace(n, strategies={"N": n.strategies["N"], "MT": mt.strategies["MT"], "QS": qs})
+    m = BalanceMonitor(prof, "N")
+    problems = m.prepare_all()
+    assert len(problems) == 1 and problems[0].startswith("strategy QS:") and "inputbounds" in problems[0]
+    calls: list[str] = []
+    m._prepared = _Spy(m._prepared, calls)  # any preparation after this is a miss of the cache
+    ready = m.prepared("MT")
+    m.set_strategy("MT")
+    assert m.strategy == "MT" and m.prepared("MT") is ready and calls == []
+    with pytest.raises(Exception, match="inputbounds"):
+        m.set_strategy("QS")  # refused with the reason prepare_all gave
+    assert m.strategy == "MT"
+
+
+class _Spy(dict):
+    """The monitor's preparation cache, recording every store into it."""
+
+    def __init__(self, data: dict, calls: list[str]) -> None:
+        super().__init__(data)
+        self.calls = calls
+
+    def __setitem__(self, key, value) -> None:
+        self.calls.append(str(key))
+        super().__setitem__(key, value)
