@@ -32,20 +32,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
+
+from _git_baseline import baseline_tree  # noqa: E402
 REF = REPO / ".." / "shared" / "reference" / "sts_sb"
 #: main just before issue 16's synthesiser landed (its synth code is that of fe8303a).
 BASELINE_REV = "1e9542f"
 
 
-def _baseline_tree(rev: str, root: Path) -> Path:
-    """main's sts_monitor package at ``rev``, exported once into ``root``."""
-    dest = root / f"baseline_src_{rev}"
-    if not (dest / "sts_monitor").is_dir():
-        dest.mkdir(parents=True, exist_ok=True)
-        archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "sts_monitor"], check=True,
-                                 capture_output=True).stdout
-        subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
-    return dest
 
 
 def _records(arm: str, code_root: Path, args: argparse.Namespace) -> dict:
@@ -92,7 +85,7 @@ def main() -> None:
     args.cache_root.mkdir(parents=True, exist_ok=True)
     arms = {}
     for arm in args.arms.split(","):
-        root = REPO if arm == "current" else _baseline_tree(args.baseline_rev, args.cache_root)
+        root = REPO if arm == "current" else baseline_tree(args.baseline_rev, args.cache_root)
         arms[arm] = _records(arm, root, args)
     if args.simulate_only:
         return

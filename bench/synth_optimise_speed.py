@@ -40,6 +40,8 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from _git_baseline import baseline_tree  # noqa: E402
+
 from sts_monitor.core.synth import motion as mot  # noqa: E402
 from sts_monitor.core.synth import motion_cost as mc  # noqa: E402
 from sts_monitor.core.synth import optimizer as so  # noqa: E402
@@ -51,14 +53,6 @@ from sts_monitor.core.synth import three_link_model as tlm  # noqa: E402
 BASELINE_REV = "d1cc1d9"
 
 
-def _baseline_tree(rev: str, root: Path) -> Path:
-    dest = root / f"baseline_src_{rev}"
-    if not (dest / "sts_monitor").is_dir():
-        dest.mkdir(parents=True, exist_ok=True)
-        archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "sts_monitor"], check=True,
-                                 capture_output=True).stdout
-        subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
-    return dest
 
 
 def _run(code_root: Path, case: tuple[str, str], a: argparse.Namespace) -> dict:
@@ -97,7 +91,7 @@ def main() -> None:
     ap.add_argument("--gradient", default="", help="the current arm's gradient method (chain or batch; '' = default)")
     a = ap.parse_args()
     cases = [tuple(c.split(":")) for c in a.cases.split(",") if c]
-    roots = {"baseline": _baseline_tree(a.baseline_rev, a.cache_root), "current": REPO}
+    roots = {"baseline": baseline_tree(a.baseline_rev, a.cache_root), "current": REPO}
     arms = [x for x in a.arms.split(",") if x]
     cfg = sp.SessionConfig(seed=a.seed, n_subjects=a.subjects)
     subjects = {s.subject: s for s in sp.draw_subjects(
