@@ -78,6 +78,19 @@ def small_session(tmp_path_factory):
     return write_session(d / "s01", trials, subject="S01")
 
 
+@pytest.fixture(scope="module")
+def fitted(small_session, tmp_path_factory):
+    """``small_session`` fitted with FF+FB and naive basins (no maps), once per test module
+    (test/commands: fit/evaluate/report and the leave-one-out reference)."""
+    from sts_monitor.cli import main
+
+    out = tmp_path_factory.mktemp("fit")
+    rc = main(["fit", str(small_session), "--out", str(out), "--basins", "fffb,naive", "--no-maps",
+               "--workers", "1", "--quiet"])
+    assert rc == 0
+    return out
+
+
 @pytest.fixture(scope="session")
 def bad_session(tmp_path_factory):
     """Bad input: a bag without /sts/markers, a subject without nominal trials, a long occlusion,
