@@ -90,10 +90,11 @@ def test_installed_node_entry_point_starts(installed, ros_env, tmp_path: Path) -
                                 env=env, cwd=str(tmp_path), stdout=fh, stderr=subprocess.STDOUT)
     try:
         end = time.monotonic() + 120
-        while "balance_monitor: " not in log.read_text() and proc.poll() is None and time.monotonic() < end:
+        ready = "balance_monitor active: judging"  # the lifecycle node's line once configured and active
+        while ready not in log.read_text() and proc.poll() is None and time.monotonic() < end:
             time.sleep(0.2)
-        assert proc.poll() is None and "balance_monitor: " in log.read_text(), log.read_text()[-2000:]
-        assert "profile" in log.read_text()
+        assert proc.poll() is None and ready in log.read_text(), log.read_text()[-2000:]
+        assert "balance_monitor configured: loaded" in log.read_text() and "profile" in log.read_text()
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
